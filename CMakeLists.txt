@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.22)
+# C is enabled because Debian's PCL config needs it.
+project(SensorClouds VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(SC_NATIVE "Compile our own code with -march=native (never the PCL-facing benchmarks)" OFF)
+option(SC_BUILD_TESTS "Build the tests" ON)
+option(SC_BUILD_BENCH "Build the benchmarks" ON)
+option(SC_SANITIZE "Sanitizers for our code: address, thread or empty" "")
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+
+# Flags for our own targets: warnings are errors, nothing leaks to users of the targets.
+add_library(sc_flags INTERFACE)
+target_compile_options(sc_flags INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror
+  # floor() and float->int conversions vectorise only without trapping maths.
+  -fno-trapping-math)
+if(SC_NATIVE)
+  target_compile_options(sc_flags INTERFACE -march=native)
+endif()
+if(SC_SANITIZE)
+  target_compile_options(sc_flags INTERFACE -fsanitize=${SC_SANITIZE} -fno-omit-frame-pointer)
+  target_link_options(sc_flags INTERFACE -fsanitize=${SC_SANITIZE})
+endif()
+
+add_subdirectory(src/sensorclouds)
+add_subdirectory(examples)
+
+if(SC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SC_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,6 @@
+# One target per concept; the core depends on maths and parallelism only.
+add_subdirectory(core)
+add_subdirectory(io)
+add_subdirectory(sim)
+add_subdirectory(tools)
+add_subdirectory(cli)

@@ -1,0 +1,17 @@
+// The CLI's subcommands. Each registers its options on the app and returns the exit code.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace sc::cli {
+
+/// Exit codes: 0 success, 1 failure at run time, 2 bad input (arguments or files).
+enum Exit : int { kOk = 0, kFailed = 1, kBadInput = 2 };
+
+using Command = std::function<int()>;
+
+Command add_voxelize(CLI::App& app);
+Command add_demo(CLI::App& app);
+
+}  // namespace sc::cli

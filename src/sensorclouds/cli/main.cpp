@@ -1,0 +1,47 @@
+// sensorclouds: one command line for the SensorClouds framework.
+#include <fmt/core.h>
+
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <map>
+
+#include "sensorclouds/cli/commands.hpp"
+#include "sensorclouds/io/pcd.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"SensorClouds: fuse robot sensor data into one voxel model in real time", "sensorclouds"};
+  app.footer(
+      "Examples:\n"
+      "  sensorclouds demo --duration 10\n"
+      "  sensorclouds voxelize scan.pcd --resolution 0.01 --voxels 512 --origin center --out scan_1cm.pcd\n"
+      "Run 'sensorclouds COMMAND --help' for a command's options.");
+  app.require_subcommand(1);
+  std::map<CLI::App*, sc::cli::Command> commands;
+  for (auto add : {sc::cli::add_demo, sc::cli::add_voxelize}) {
+    CLI::App* before = app.get_subcommands({}).empty() ? nullptr : app.get_subcommands({}).back();
+    sc::cli::Command run = add(app);
+    CLI::App* sub = app.get_subcommands({}).back();
+    if (sub != before) commands[sub] = std::move(run);
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? sc::cli::kOk : sc::cli::kBadInput;
+  }
+  try {
+    for (auto& [sub, run] : commands) {
+      if (sub->parsed()) return run();
+    }
+  } catch (const sc::io::FileError& e) {
+    fmt::print(stderr, "sensorclouds: error: {}\n", e.what());
+    return sc::cli::kBadInput;
+  } catch (const std::invalid_argument& e) {
+    fmt::print(stderr, "sensorclouds: error: {}\n", e.what());
+    return sc::cli::kBadInput;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "sensorclouds: error: {}\n", e.what());
+    return sc::cli::kFailed;
+  }
+  return sc::cli::kFailed;
+}

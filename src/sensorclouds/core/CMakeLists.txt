@@ -1,0 +1,12 @@
+# The core: grid, fields, contracts, pipeline and the built-in modules (../modules).
+# Depends on maths (Eigen) and parallelism (oneTBB) only.
+add_library(sc_core
+  block_store.cpp
+  device.cpp
+  grid.cpp
+  pipeline.cpp
+  sensor_cloud.cpp
+  stage_timer.cpp)
+target_include_directories(sc_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(sc_core PUBLIC Eigen3::Eigen TBB::tbb PRIVATE sc_flags)
+target_compile_options(sc_core PUBLIC -fno-trapping-math)

@@ -1,0 +1,196 @@
+// Aggregators: every write of an inserter into the model passes through one. An aggregator
+// keeps per-voxel intermediate state, folds each inserted value into it, and finalizes the model
+// field from it once all inserters ran.
+//
+// A module developer writes a value type with:
+//   template <class T> static constexpr bool accepts;  // which value types it aggregates
+//   template <class T> struct State;                   // per voxel; value-initialised = empty
+//   template <class T> using Output;                   // the model field's type
+//   void accumulate(State<T>&, const T& value, float weight) const;
+//   void finalize(const State<T>&, Output<T>& field) const;  // field holds its previous value
+// and optionally:
+//   static constexpr bool persistent = true;       // the field outlives the frame
+//   template <class T> static Output<T> initial(); // its value before any update
+//   struct Shared; void share(Shared&, float weight) const;  // per-voxel state common to all
+//       fields the aggregator governs (e.g. one count for x, y, z), updated once per point;
+//       finalize then takes it: void finalize(const State<T>&, const Shared&, Output<T>&) const.
+// The state is reset after each finalize, so a voxel starts every cycle empty.
+#pragma once
+
+#include <array>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sensorclouds/core/block_store.hpp"
+#include "sensorclouds/core/executor.hpp"
+#include "sensorclouds/core/field_type.hpp"
+
+namespace sc {
+
+struct NoShared {};
+
+template <class A>
+struct shared_of {
+  using type = NoShared;
+};
+template <class A>
+  requires requires { typename A::Shared; }
+struct shared_of<A> {
+  using type = typename A::Shared;
+};
+template <class A>
+using shared_t = typename shared_of<A>::type;
+
+template <class A, class T>
+concept AggregatorFor =
+    FieldValue<T> && A::template accepts<T> && FieldValue<typename A::template Output<T>> &&
+    requires(const A& a, typename A::template State<T>& s, const T& v,
+             typename A::template Output<T>& out, float w, shared_t<A>& sh) {
+      a.accumulate(s, v, w);
+      requires requires { a.finalize(s, out); } || requires { a.finalize(s, sh, out); };
+    };
+
+template <class A>
+constexpr bool aggregator_is_persistent() {
+  if constexpr (requires { A::persistent; }) {
+    return A::persistent;
+  } else {
+    return false;
+  }
+}
+
+template <class A, class T>
+typename A::template Output<T> aggregator_initial() {
+  if constexpr (requires { A::template initial<T>(); }) {
+    return A::template initial<T>();
+  } else {
+    return no_value<typename A::template Output<T>>();
+  }
+}
+
+template <class V>
+std::vector<std::byte> bytes_of(const V& v) {
+  std::vector<std::byte> b(sizeof(V));
+  std::memcpy(b.data(), &v, sizeof(V));
+  return b;
+}
+
+/// The framework's handle on one aggregator governing up to three fields of one value type.
+class AggregatorNode {
+ public:
+  virtual ~AggregatorNode() = default;
+
+  virtual std::size_t width() const = 0;
+  virtual FieldType output_type() const = 0;
+  virtual bool persistent_output() const = 0;
+  virtual ColumnSpec state_column(std::string name) const = 0;
+  virtual ColumnSpec output_column(std::string name) const = 0;
+
+  void bind(std::size_t state_column, std::vector<std::size_t> output_columns) {
+    state_column_ = state_column;
+    output_columns_ = std::move(output_columns);
+  }
+
+  /// Folds values[j][k] of the fields this node governs into active voxel ids[k]
+  /// (BlockStore::kNone: dropped).
+  virtual void accumulate(BlockStore& store, const std::uint32_t* ids, std::size_t count,
+                          const void* const* values, float weight) const = 0;
+  /// Writes the model fields of every active voxel and empties the state.
+  virtual void finalize(BlockStore& store, Executor& executor) const = 0;
+
+ protected:
+  std::size_t state_column_ = 0;
+  std::vector<std::size_t> output_columns_;
+};
+
+template <class A, class T, std::size_t K>
+  requires AggregatorFor<A, T>
+class AggregatorGroup final : public AggregatorNode {
+  using State = typename A::template State<T>;
+  using Shared = shared_t<A>;
+  using Out = typename A::template Output<T>;
+  struct Cell {
+    [[no_unique_address]] Shared shared{};
+    std::array<State, K> s{};
+  };
+  static constexpr bool kFrameOutput = !aggregator_is_persistent<A>();
+
+ public:
+  explicit AggregatorGroup(const A& a) : a_(a), initial_(aggregator_initial<A, T>()) {}
+
+  std::size_t width() const override { return K; }
+  FieldType output_type() const override { return field_type_of<Out>(); }
+  bool persistent_output() const override { return !kFrameOutput; }
+  ColumnSpec state_column(std::string name) const override {
+    return {std::move(name), sizeof(Cell), alignof(Cell), Lifetime::frame, bytes_of(Cell{})};
+  }
+  ColumnSpec output_column(std::string name) const override {
+    return {std::move(name), sizeof(Out), alignof(Out), kFrameOutput ? Lifetime::frame : Lifetime::persistent,
+            bytes_of(initial_)};
+  }
+
+  // Every inserter feeding this node writes all K fields (the build groups fields so).
+  void accumulate(BlockStore& store, const std::uint32_t* ids, std::size_t count,
+                  const void* const* values, float weight) const override {
+    std::array<const T*, K> v{};
+    for (std::size_t j = 0; j < K; ++j) v[j] = static_cast<const T*>(values[j]);
+    Cell* cells = reinterpret_cast<Cell*>(store.frame_column(state_column_));
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::uint32_t id = ids[k];
+      if (id == BlockStore::kNone) continue;
+      Cell& cell = cells[id];
+      if constexpr (requires { a_.share(cell.shared, weight); }) a_.share(cell.shared, weight);
+      for (std::size_t j = 0; j < K; ++j) a_.accumulate(cell.s[j], v[j][k], weight);
+    }
+  }
+
+  void finalize(BlockStore& store, Executor& executor) const override {
+    Cell* cells = reinterpret_cast<Cell*>(store.frame_column(state_column_));
+    executor.parallel_for(store.active_count(), 4096, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t id = begin; id < end; ++id) {
+        Cell& c = cells[id];
+        for (std::size_t j = 0; j < K; ++j) {
+          Out* out;
+          if constexpr (kFrameOutput) {
+            out = reinterpret_cast<Out*>(store.frame_column(output_columns_[j])) + id;
+            *out = initial_;  // a frame field is set on every active voxel
+          } else {
+            out = reinterpret_cast<Out*>(store.element(output_columns_[j], static_cast<std::uint32_t>(id)));
+          }
+          if constexpr (requires { a_.finalize(c.s[j], c.shared, *out); }) {
+            a_.finalize(c.s[j], c.shared, *out);
+          } else {
+            a_.finalize(c.s[j], *out);
+          }
+        }
+        c = Cell{};  // empty for the next cycle
+      }
+    });
+  }
+
+ private:
+  A a_;
+  Out initial_;
+};
+
+/// Instantiates the node for a runtime value type and width; null when A does not take T.
+template <class A>
+std::unique_ptr<AggregatorNode> make_aggregator_node(const A& a, FieldType type, std::size_t width) {
+  return visit_field_type(type, [&](auto tag) -> std::unique_ptr<AggregatorNode> {
+    using T = decltype(tag);
+    if constexpr (AggregatorFor<A, T>) {
+      switch (width) {
+        case 1: return std::make_unique<AggregatorGroup<A, T, 1>>(a);
+        case 2: return std::make_unique<AggregatorGroup<A, T, 2>>(a);
+        case 3: return std::make_unique<AggregatorGroup<A, T, 3>>(a);
+        default: return nullptr;
+      }
+    } else {
+      return nullptr;
+    }
+  });
+}
+
+}  // namespace sc

@@ -1,0 +1,159 @@
+#include "sensorclouds/core/block_store.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <new>
+#include <stdexcept>
+
+namespace sc {
+namespace {
+
+constexpr std::size_t kCacheLine = 64;
+
+std::size_t round_up(std::size_t v, std::size_t a) { return (v + a - 1) / a * a; }
+
+void fill(std::byte* base, const ColumnSpec& c, std::size_t count) {
+  for (std::size_t i = 0; i < count; ++i) std::memcpy(base + i * c.element_bytes, c.reset_value.data(), c.element_bytes);
+}
+
+}  // namespace
+
+void BlockStore::AlignedDelete::operator()(std::byte* p) const {
+  ::operator delete[](p, std::align_val_t{kCacheLine});
+}
+
+BlockStore::Buffer BlockStore::allocate(std::size_t bytes) {
+  return Buffer(static_cast<std::byte*>(::operator new[](std::max<std::size_t>(bytes, 1), std::align_val_t{kCacheLine})));
+}
+
+BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns, const StoreCapacity& capacity)
+    : columns_(std::move(columns)), capacity_(capacity) {
+  if (capacity_.blocks == 0 || capacity_.active_voxels == 0) {
+    throw std::invalid_argument("block store: capacities must be at least one block and one voxel");
+  }
+  if (capacity_.blocks >= (std::size_t{1} << 26) || capacity_.active_voxels >= (std::size_t{1} << 31)) {
+    throw std::invalid_argument("block store: capacity beyond 2^26 blocks or 2^31 active voxels");
+  }
+  const std::size_t blocks = capacity_.blocks, active = capacity_.active_voxels;
+
+  // Persistent columns: each starts on a cache line, shifted by one more line than the last, so
+  // a voxel's values in different columns do not share a cache set.
+  std::size_t offset = 0, frame_bytes = 0;
+  block_offset_.assign(columns_.size(), 0);
+  std::vector<std::size_t> frame_offset(columns_.size(), 0);
+  for (std::size_t c = 0; c < columns_.size(); ++c) {
+    const ColumnSpec& spec = columns_[c];
+    if (spec.reset_value.size() != spec.element_bytes || spec.element_bytes == 0) {
+      throw std::invalid_argument("block store: column '" + spec.name + "' has a reset value of the wrong size");
+    }
+    if (spec.lifetime == Lifetime::persistent) {
+      has_persistent_ = true;
+      offset = round_up(offset, kCacheLine) + kCacheLine;
+      block_offset_[c] = offset;
+      offset += spec.element_bytes * kVoxels;
+    } else {
+      frame_bytes = round_up(frame_bytes, kCacheLine) + kCacheLine;
+      frame_offset[c] = frame_bytes;
+      frame_bytes += spec.element_bytes * active;
+    }
+  }
+  block_bytes_ = has_persistent_ ? round_up(offset, kCacheLine) + kCacheLine : 0;
+  pool_ = allocate(blocks * block_bytes_);
+  frame_arena_ = allocate(frame_bytes);
+  frame_base_.assign(columns_.size(), nullptr);
+  for (std::size_t c = 0; c < columns_.size(); ++c) {
+    if (columns_[c].lifetime == Lifetime::frame) {
+      frame_base_[c] = frame_arena_.get() + frame_offset[c];
+      fill(frame_base_[c], columns_[c], active);
+    } else {
+      for (std::uint32_t b = 0; b < blocks; ++b) fill(block_column(b, c), columns_[c], kVoxels);
+    }
+  }
+
+  const std::uint32_t blocks_per_axis = static_cast<std::uint32_t>(grid.n() + kEdge - 1) >> kEdgeBits;
+  super_dim_ = (blocks_per_axis + (1u << kSuperBits) - 1) >> kSuperBits;
+  const std::size_t supers = std::size_t{super_dim_} * super_dim_ * super_dim_;
+  // Superblock tables are 16 KiB each: bound them by the blocks they could hold at 1/64 fill.
+  const std::size_t super_capacity = std::min(supers, std::max<std::size_t>(64, blocks / 64));
+  super_of_.assign(supers, kNone);
+  super_blocks_.assign(super_capacity << (3 * kSuperBits), kNone);
+  super_live_.assign(super_capacity, 0);
+  super_free_.resize(super_capacity);
+  for (std::size_t i = 0; i < super_capacity; ++i) super_free_[i] = static_cast<std::uint32_t>(super_capacity - 1 - i);
+  super_free_count_ = super_capacity;
+
+  free_.resize(blocks);
+  for (std::size_t i = 0; i < blocks; ++i) free_[i] = static_cast<std::uint32_t>(blocks - 1 - i);
+  free_count_ = blocks;
+  coords_.assign(blocks, {0, 0, 0});
+  super_slot_of_block_.assign(blocks, kNone);
+  live_ = std::make_unique<std::uint32_t[]>(blocks);
+  live_pos_.assign(blocks, kNone);
+  active_mask_.assign(blocks, 0);
+  active_id_ = std::make_unique<std::uint32_t[]>(blocks * kVoxels);
+  active_slot_ = std::make_unique<std::uint32_t[]>(active);
+  touched_ = std::make_unique<std::uint32_t[]>(blocks);
+
+  reserved_bytes_ = blocks * (block_bytes_ + kVoxels * sizeof(std::uint32_t) + sizeof(Mask) + 3 * sizeof(std::uint32_t) +
+                              5 * sizeof(std::uint32_t)) +
+                    frame_bytes + active * sizeof(std::uint32_t) + super_of_.size() * sizeof(std::uint32_t) +
+                    super_blocks_.size() * sizeof(std::uint32_t) + super_capacity * 2 * sizeof(std::uint32_t);
+}
+
+std::uint32_t BlockStore::find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+  const std::uint32_t s = super_of_[super_index(bx, by, bz)];
+  if (s == kNone) return kNone;
+  return super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
+}
+
+std::uint32_t BlockStore::allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
+  std::uint32_t& s = super_of_[super_index(bx, by, bz)];
+  if (s == kNone) {
+    if (super_free_count_ == 0 || free_count_ == 0) return kNone;
+    s = super_free_[--super_free_count_];
+  }
+  std::uint32_t& slot = super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
+  if (slot != kNone) return slot;
+  if (free_count_ == 0) return kNone;
+  const std::uint32_t b = free_[--free_count_];
+  slot = b;
+  ++super_live_[s];
+  super_slot_of_block_[b] = s;
+  coords_[b] = {bx, by, bz};
+  live_pos_[b] = static_cast<std::uint32_t>(live_count_);
+  live_[live_count_++] = b;
+  return b;
+}
+
+void BlockStore::release(std::uint32_t block) {
+  const auto [bx, by, bz] = coords_[block];
+  const std::uint32_t s = super_slot_of_block_[block];
+  super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)] = kNone;
+  if (--super_live_[s] == 0) {
+    super_of_[super_index(bx, by, bz)] = kNone;
+    super_free_[super_free_count_++] = s;
+  }
+  const std::uint32_t pos = live_pos_[block];
+  const std::uint32_t last = live_[--live_count_];
+  live_[pos] = last;
+  live_pos_[last] = pos;
+  live_pos_[block] = kNone;
+  super_slot_of_block_[block] = kNone;
+  free_[free_count_++] = block;
+}
+
+void BlockStore::reset_frame() {
+  // Without persistent fields a block holds nothing past its frame: blocks the last cycle did
+  // not touch go back to the pool, and the touched ones stay for the next cycle, which in a
+  // static cell hits the same blocks again. O(live) = O(touched in the last two cycles).
+  if (!has_persistent_) {
+    for (std::size_t i = live_count_; i-- > 0;) {
+      if (active_mask_[live_[i]] == 0) release(live_[i]);
+    }
+  }
+  for (std::size_t i = 0; i < touched_count_; ++i) active_mask_[touched_[i]] = 0;
+  touched_count_ = 0;
+  active_count_ = 0;
+}
+
+}  // namespace sc

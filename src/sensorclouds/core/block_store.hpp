@@ -1,0 +1,234 @@
+// Voxel storage that follows occupied space.
+//
+// Persistent fields live in fixed-size blocks (4^3 voxels, structure of arrays) taken from a pool
+// sized at build and found through a two-level index, so memory grows with occupied space, not
+// with n^3. Frame fields live in the *active set*: the voxels a cycle touched, numbered in the
+// order they were first touched, each frame field one dense array over those numbers. A block
+// keeps, per voxel, that number (valid while the voxel's bit in the block's active mask is set).
+//
+// Why frame fields are dense and not per block: a depth camera's surface fills a few voxels of
+// each block (7.8 % of a 4^3 block on the benchmark cloud), so per-block frame columns put every
+// voxel's value on its own cache line; dense arrays over the active set keep an aggregator's
+// state in cache while points arrive, make finalize and processors linear passes, and make the
+// frame reset O(touched blocks): clearing their masks.
+#pragma once
+
+#include <array>
+#include <bit>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "sensorclouds/core/field_type.hpp"
+#include "sensorclouds/core/grid.hpp"
+
+namespace sc {
+
+enum class Lifetime : std::uint8_t {
+  frame,       // defined on the voxels the cycle touched; elsewhere it reads as its reset value
+  persistent,  // kept across cycles, per block
+};
+
+/// One column: a field or an aggregator's intermediate state.
+struct ColumnSpec {
+  std::string name;
+  std::size_t element_bytes = 0;
+  std::size_t element_align = 1;
+  Lifetime lifetime = Lifetime::frame;
+  std::vector<std::byte> reset_value;  // element_bytes bytes: a voxel's value when nothing set it
+};
+
+struct StoreCapacity {
+  std::size_t blocks = 8192;          // blocks of 4^3 voxels in the pool
+  std::size_t active_voxels = 131072;  // voxels one cycle may touch
+};
+
+class BlockStore {
+ public:
+  static constexpr int kEdgeBits = 2;
+  static constexpr int kEdge = 1 << kEdgeBits;
+  static constexpr int kVoxels = kEdge * kEdge * kEdge;  // 64: a block's active mask is one word
+  static constexpr int kSuperBits = 4;                   // index upper level: 16^3 blocks per entry
+  static constexpr std::uint32_t kNone = 0xffffffffu;
+
+  using Mask = std::uint64_t;
+
+  /// A voxel's slot: its block and its index inside the block, in one 32-bit word.
+  static constexpr std::uint32_t slot_of(std::uint32_t block, std::uint32_t local) {
+    return block * kVoxels + local;
+  }
+  static constexpr std::uint32_t block_of(std::uint32_t slot) { return slot / kVoxels; }
+  static constexpr std::uint32_t local_of(std::uint32_t slot) { return slot % kVoxels; }
+
+  BlockStore(const Grid& grid, std::vector<ColumnSpec> columns, const StoreCapacity& capacity);
+  BlockStore(const BlockStore&) = delete;
+  BlockStore& operator=(const BlockStore&) = delete;
+
+  // --- columns ------------------------------------------------------------------------------
+  std::size_t column_count() const { return columns_.size(); }
+  const ColumnSpec& column_spec(std::size_t c) const { return columns_[c]; }
+  bool is_frame(std::size_t c) const { return columns_[c].lifetime == Lifetime::frame; }
+  bool has_persistent_columns() const { return has_persistent_; }
+  std::size_t block_capacity() const { return capacity_.blocks; }
+  std::size_t active_capacity() const { return capacity_.active_voxels; }
+  std::size_t block_bytes() const { return block_bytes_; }
+
+  /// A frame column: one element per active voxel, indexed by its number.
+  std::byte* frame_column(std::size_t c) { return frame_base_[c]; }
+  const std::byte* frame_column(std::size_t c) const { return frame_base_[c]; }
+  /// A persistent column of one block: kVoxels elements, indexed by the local voxel index.
+  std::byte* block_column(std::uint32_t block, std::size_t c) {
+    return pool_.get() + block * block_bytes_ + block_offset_[c];
+  }
+  const std::byte* block_column(std::uint32_t block, std::size_t c) const {
+    return pool_.get() + block * block_bytes_ + block_offset_[c];
+  }
+  /// Address of column c's element for active voxel `id`, whatever the column's lifetime.
+  std::byte* element(std::size_t c, std::uint32_t id) {
+    if (is_frame(c)) return frame_base_[c] + id * columns_[c].element_bytes;
+    const std::uint32_t s = active_slot_[id];
+    return block_column(block_of(s), c) + local_of(s) * columns_[c].element_bytes;
+  }
+
+  // --- blocks -------------------------------------------------------------------------------
+  /// The block at block coordinates (bx, by, bz), allocated on first use; kNone when full.
+  std::uint32_t find_or_allocate(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
+    const std::uint32_t s = super_of_[super_index(bx, by, bz)];
+    if (s != kNone) {
+      const std::uint32_t b = super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
+      if (b != kNone) return b;
+    }
+    return allocate_block(bx, by, bz);
+  }
+  /// The block at those coordinates, or kNone (never allocates).
+  std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const;
+  std::array<std::uint32_t, 3> block_coords(std::uint32_t block) const { return coords_[block]; }
+  std::span<const std::uint32_t> live_blocks() const { return {live_.get(), live_count_}; }
+
+  // --- the active set ----------------------------------------------------------------------
+  /// Marks a voxel of a block active and returns its number in the active set; kNone when the
+  /// active set is full.
+  std::uint32_t touch(std::uint32_t block, std::uint32_t local) {
+    const Mask bit = Mask{1} << local;
+    std::uint32_t* ids = active_id_.get() + std::size_t{block} * kVoxels;
+    if ((active_mask_[block] & bit) != 0) return ids[local];
+    if (active_count_ == capacity_.active_voxels) return kNone;
+    if (active_mask_[block] == 0) touched_[touched_count_++] = block;
+    active_mask_[block] |= bit;
+    const auto id = static_cast<std::uint32_t>(active_count_++);
+    ids[local] = id;
+    active_slot_[id] = slot_of(block, local);
+    return id;
+  }
+  /// touch() without branches, for callers that checked the active set has room for every voxel
+  /// they will touch (active_count() + n <= active_capacity()).
+  std::uint32_t touch_unchecked(std::uint32_t block, std::uint32_t local) {
+    const Mask bit = Mask{1} << local;
+    const Mask mask = active_mask_[block];
+    std::uint32_t& id_ref = active_id_[std::size_t{block} * kVoxels + local];
+    const bool seen = (mask & bit) != 0;
+    const auto fresh = static_cast<std::uint32_t>(active_count_);
+    const std::uint32_t id = seen ? id_ref : fresh;
+    touched_[touched_count_] = block;
+    touched_count_ += mask == 0;
+    active_mask_[block] = mask | bit;
+    id_ref = id;
+    active_slot_[id] = slot_of(block, local);
+    active_count_ += !seen;
+    return id;
+  }
+  bool is_active(std::uint32_t block, std::uint32_t local) const {
+    return (active_mask_[block] >> local & 1u) != 0;
+  }
+  /// The number of an active voxel (only meaningful when is_active()).
+  std::uint32_t active_id(std::uint32_t block, std::uint32_t local) const {
+    return active_id_[std::size_t{block} * kVoxels + local];
+  }
+  std::size_t active_count() const { return active_count_; }
+  /// Slot (block, local) of each active voxel, in the order they were first touched.
+  std::span<const std::uint32_t> active_slots() const { return {active_slot_.get(), active_count_}; }
+  std::span<const std::uint32_t> touched_blocks() const { return {touched_.get(), touched_count_}; }
+  Mask active_mask(std::uint32_t block) const { return active_mask_[block]; }
+  VoxelIndex voxel_of_slot(std::uint32_t slot) const {
+    const auto c = coords_[block_of(slot)];
+    const std::uint32_t l = local_of(slot), m = kEdge - 1;
+    return {static_cast<std::int32_t>((c[0] << kEdgeBits) + (l & m)),
+            static_cast<std::int32_t>((c[1] << kEdgeBits) + ((l >> kEdgeBits) & m)),
+            static_cast<std::int32_t>((c[2] << kEdgeBits) + (l >> (2 * kEdgeBits)))};
+  }
+
+  /// Empties the active set, so every frame field reads as reset, and returns the blocks to the
+  /// pool when no persistent field keeps them. O(touched blocks).
+  void reset_frame();
+
+  /// Bytes this store holds (pool, active set, index), all reserved at construction.
+  std::size_t reserved_bytes() const { return reserved_bytes_; }
+
+ private:
+  std::uint32_t super_index(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+    return ((bz >> kSuperBits) * super_dim_ + (by >> kSuperBits)) * super_dim_ + (bx >> kSuperBits);
+  }
+  static std::uint32_t sub_index(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
+    constexpr std::uint32_t m = (1u << kSuperBits) - 1;
+    return (((bz & m) << kSuperBits | (by & m)) << kSuperBits) | (bx & m);
+  }
+  std::uint32_t allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz);
+  void release(std::uint32_t block);
+
+  struct AlignedDelete {
+    void operator()(std::byte* p) const;
+  };
+  using Buffer = std::unique_ptr<std::byte[], AlignedDelete>;
+  static Buffer allocate(std::size_t bytes);
+
+  std::vector<ColumnSpec> columns_;
+  StoreCapacity capacity_;
+  bool has_persistent_ = false;
+  std::size_t reserved_bytes_ = 0;
+
+  // Persistent columns, per block.
+  std::vector<std::size_t> block_offset_;
+  std::size_t block_bytes_ = 0;
+  Buffer pool_;
+  // Frame columns, over the active set.
+  Buffer frame_arena_;
+  std::vector<std::byte*> frame_base_;
+
+  // Two-level index: per superblock, a table of 16^3 block ids.
+  std::uint32_t super_dim_ = 0;
+  std::vector<std::uint32_t> super_of_;
+  std::vector<std::uint32_t> super_blocks_;
+  std::vector<std::uint32_t> super_live_;
+  std::vector<std::uint32_t> super_free_;
+  std::size_t super_free_count_ = 0;
+
+  std::vector<std::uint32_t> free_;  // a stack: lowest ids first
+  std::size_t free_count_ = 0;
+  std::vector<std::array<std::uint32_t, 3>> coords_;
+  std::vector<std::uint32_t> super_slot_of_block_;
+  std::unique_ptr<std::uint32_t[]> live_;
+  std::vector<std::uint32_t> live_pos_;
+  std::size_t live_count_ = 0;
+
+  // The active set.
+  std::vector<Mask> active_mask_;
+  std::unique_ptr<std::uint32_t[]> active_id_;  // per block voxel: its number while active
+  std::unique_ptr<std::uint32_t[]> active_slot_;
+  std::size_t active_count_ = 0;
+  std::unique_ptr<std::uint32_t[]> touched_;
+  std::size_t touched_count_ = 0;
+};
+
+/// Calls f(local) for every set bit of a block mask, in increasing order.
+template <class F>
+inline void for_each_voxel(BlockStore::Mask mask, F&& f) {
+  while (mask != 0) {
+    f(static_cast<std::uint32_t>(std::countr_zero(mask)));
+    mask &= mask - 1;
+  }
+}
+
+}  // namespace sc

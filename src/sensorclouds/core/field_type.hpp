@@ -1,0 +1,98 @@
+// Field value types: the closed set of element types a model field can have.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <string_view>
+#include <type_traits>
+
+namespace sc {
+
+/// A 3-vector of float, stored packed (12 bytes) so a vec3 field is a plain array.
+struct Vec3f {
+  float x = 0.0f, y = 0.0f, z = 0.0f;
+  friend constexpr Vec3f operator+(Vec3f a, Vec3f b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+  friend constexpr Vec3f operator*(Vec3f a, float s) { return {a.x * s, a.y * s, a.z * s}; }
+  friend constexpr bool operator==(Vec3f, Vec3f) = default;
+};
+
+enum class FieldType : std::uint8_t { f32, f64, i32, u8, u16, u32, vec3f };
+
+template <class T>
+inline constexpr bool is_field_value_v =
+    std::is_same_v<T, float> || std::is_same_v<T, double> || std::is_same_v<T, std::int32_t> ||
+    std::is_same_v<T, std::uint8_t> || std::is_same_v<T, std::uint16_t> ||
+    std::is_same_v<T, std::uint32_t> || std::is_same_v<T, Vec3f>;
+
+/// What a type must be to live in a field.
+template <class T>
+concept FieldValue = is_field_value_v<T>;
+
+template <FieldValue T>
+constexpr FieldType field_type_of() {
+  if constexpr (std::is_same_v<T, float>) return FieldType::f32;
+  if constexpr (std::is_same_v<T, double>) return FieldType::f64;
+  if constexpr (std::is_same_v<T, std::int32_t>) return FieldType::i32;
+  if constexpr (std::is_same_v<T, std::uint8_t>) return FieldType::u8;
+  if constexpr (std::is_same_v<T, std::uint16_t>) return FieldType::u16;
+  if constexpr (std::is_same_v<T, std::uint32_t>) return FieldType::u32;
+  if constexpr (std::is_same_v<T, Vec3f>) return FieldType::vec3f;
+}
+
+constexpr std::size_t size_of(FieldType t) {
+  switch (t) {
+    case FieldType::f32: return 4;
+    case FieldType::f64: return 8;
+    case FieldType::i32: return 4;
+    case FieldType::u8: return 1;
+    case FieldType::u16: return 2;
+    case FieldType::u32: return 4;
+    case FieldType::vec3f: return 12;
+  }
+  return 0;
+}
+
+constexpr std::string_view name_of(FieldType t) {
+  switch (t) {
+    case FieldType::f32: return "f32";
+    case FieldType::f64: return "f64";
+    case FieldType::i32: return "i32";
+    case FieldType::u8: return "u8";
+    case FieldType::u16: return "u16";
+    case FieldType::u32: return "u32";
+    case FieldType::vec3f: return "vec3f";
+  }
+  return "?";
+}
+
+/// Calls f(T{}) with the C++ type behind a runtime FieldType.
+template <class F>
+decltype(auto) visit_field_type(FieldType t, F&& f) {
+  switch (t) {
+    case FieldType::f32: return f(float{});
+    case FieldType::f64: return f(double{});
+    case FieldType::i32: return f(std::int32_t{});
+    case FieldType::u8: return f(std::uint8_t{});
+    case FieldType::u16: return f(std::uint16_t{});
+    case FieldType::u32: return f(std::uint32_t{});
+    case FieldType::vec3f: return f(Vec3f{});
+  }
+  return f(float{});
+}
+
+/// The value a voxel holds when nothing set it this cycle: NaN for floating types, 0 otherwise.
+template <FieldValue T>
+constexpr T no_value() {
+  if constexpr (std::is_floating_point_v<T>) {
+    return std::numeric_limits<T>::quiet_NaN();
+  } else if constexpr (std::is_same_v<T, Vec3f>) {
+    constexpr float nan = std::numeric_limits<float>::quiet_NaN();
+    return Vec3f{nan, nan, nan};
+  } else {
+    return T{0};
+  }
+}
+
+}  // namespace sc

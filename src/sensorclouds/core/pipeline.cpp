@@ -1,0 +1,611 @@
+#include "sensorclouds/core/pipeline.hpp"
+
+#include <algorithm>
+#include <map>
+#include <queue>
+#include <set>
+#include <sstream>
+
+#include "sensorclouds/core/inserter_node.hpp"
+#include "sensorclouds/modules/extremum.hpp"
+
+namespace sc {
+namespace {
+
+std::string quoted(std::string_view s) {
+  std::string q;
+  q.reserve(s.size() + 2);
+  q.push_back('\'');
+  q.append(s);
+  q.push_back('\'');
+  return q;
+}
+
+std::string join(const std::vector<std::string>& v, std::string_view sep = ", ") {
+  std::string out;
+  for (const std::string& s : v) out += (out.empty() ? "" : std::string(sep)) + s;
+  return out;
+}
+
+// Who writes a field, and as what.
+struct Writer {
+  std::string name;
+  FieldType type;
+  bool is_processor;
+  std::size_t index;  // insert step or processor
+};
+
+// A node of the dependency graph.
+struct GraphNode {
+  int stage;
+  std::string name;
+};
+
+struct Edge {
+  std::size_t to;
+  std::string field;
+};
+
+}  // namespace
+
+InsertCounts& InsertCounts::operator+=(const InsertCounts& o) {
+  frames += o.frames;
+  frames_rejected += o.frames_rejected;
+  points += o.points;
+  inserted += o.inserted;
+  non_finite += o.non_finite;
+  out_of_grid += o.out_of_grid;
+  not_placed += o.not_placed;
+  overflow += o.overflow;
+  return *this;
+}
+
+struct Pipeline::Impl {
+  struct Feed {
+    const AggregatorNode* node;
+    std::array<int, 3> staging_slot{-1, -1, -1};
+  };
+  struct InsertStep {
+    std::size_t device;
+    std::shared_ptr<const InserterNode> node;
+    std::unique_ptr<Staging> staging;
+    std::vector<Feed> feeds;
+    std::vector<const void*> data_columns;
+  };
+  struct AggregatorEntry {
+    std::string name;
+    std::vector<std::string> fields;
+    std::unique_ptr<AggregatorNode> node;
+  };
+  struct Step {
+    StepInfo::Stage stage;
+    std::size_t index;
+  };
+
+  std::vector<Device*> devices;
+  std::vector<std::optional<PointFrame>> frames;
+  std::vector<InsertStep> inserts;
+  std::vector<AggregatorEntry> aggregators;
+  std::vector<std::unique_ptr<ProcessorNode>> processors;
+  std::vector<Step> order;
+  std::size_t staging_bytes = 0;
+};
+
+namespace {
+
+void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts);
+
+// Turns the voxel indices a kernel left in the staging area into active-set numbers,
+// allocating blocks on first use; counts what is dropped and why.
+void resolve_ids(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts) {
+  constexpr int e = BlockStore::kEdgeBits;
+  constexpr std::int32_t m = BlockStore::kEdge - 1;
+  // Fast path: the active set has room for the whole chunk, so touching needs no checks.
+  if (store.active_count() + count > store.active_capacity()) return resolve_ids_checked(store, st, count, counts);
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
+    std::uint32_t id = BlockStore::kNone;
+    if ((x | y | z) >= 0) [[likely]] {
+      const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
+                                                      static_cast<std::uint32_t>(y >> e),
+                                                      static_cast<std::uint32_t>(z >> e));
+      if (b != BlockStore::kNone) [[likely]] {
+        id = store.touch_unchecked(b, static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
+      } else {
+        ++counts.overflow;
+      }
+    } else {
+      counts.non_finite += x == kNonFinite;
+      counts.not_placed += x == kNotPlaced;
+      counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
+    }
+    st.ids[k] = id;
+  }
+}
+
+void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts) {
+  constexpr int e = BlockStore::kEdgeBits;
+  constexpr std::int32_t m = BlockStore::kEdge - 1;
+  std::uint32_t last_key = BlockStore::kNone;
+  std::uint32_t last_block = BlockStore::kNone;
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
+    st.ids[k] = BlockStore::kNone;
+    if ((x | y | z) < 0) {
+      counts.non_finite += x == kNonFinite;
+      counts.not_placed += x == kNotPlaced;
+      counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
+      continue;
+    }
+    const auto bx = static_cast<std::uint32_t>(x >> e), by = static_cast<std::uint32_t>(y >> e),
+               bz = static_cast<std::uint32_t>(z >> e);
+    const std::uint32_t key = (bz << 10 | by) << 10 | bx;  // at most 1024 blocks per axis
+    if (key != last_key) {
+      last_block = store.find_or_allocate(bx, by, bz);
+      last_key = key;
+    }
+    if (last_block == BlockStore::kNone) {
+      ++counts.overflow;
+      continue;
+    }
+    const auto local = static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e));
+    const std::uint32_t id = store.touch(last_block, local);
+    counts.overflow += id == BlockStore::kNone;
+    st.ids[k] = id;
+  }
+}
+
+}  // namespace
+
+Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
+                   std::vector<AggregatorRegistration> aggregators,
+                   std::vector<std::unique_ptr<ProcessorNode>> processors,
+                   const PipelineOptions& options)
+    : grid_(grid), executor_(options.threads), impl_(std::make_unique<Impl>()) {
+  Impl& im = *impl_;
+  im.devices = std::move(devices);
+  im.frames.resize(im.devices.size());
+  im.processors = std::move(processors);
+
+  // --- inserters: one step per (device, inserter); data inputs checked against the device ---
+  std::set<std::string> device_names;
+  for (std::size_t d = 0; d < im.devices.size(); ++d) {
+    const Device& dev = *im.devices[d];
+    if (!device_names.insert(dev.name()).second) throw BuildError("two devices are named " + quoted(dev.name()));
+    if (dev.inserters().empty()) throw BuildError("device " + quoted(dev.name()) + " has no inserter registered");
+    for (const auto& node : dev.inserters()) {
+      const std::string who = dev.name() + "/" + node->module();
+      for (const BoundSlot& s : node->slots()) {
+        if (s.role == Role::model_in) {
+          throw BuildError("inserter " + quoted(who) + " declares model input " + quoted(s.field) +
+                           ": point-driven inserters read only their frame");
+        }
+        if (s.role != Role::data_in) continue;
+        const auto it = std::find_if(dev.fields().begin(), dev.fields().end(),
+                                     [&](const FieldDecl& f) { return f.name == s.field; });
+        if (it == dev.fields().end()) {
+          std::vector<std::string> names;
+          for (const FieldDecl& f : dev.fields()) names.push_back(f.name);
+          throw BuildError("inserter " + quoted(who) + " reads frame field " + quoted(s.field) +
+                           " but device " + quoted(dev.name()) + " provides only: " + join(names));
+        }
+        if (it->type != s.type) {
+          throw BuildError("inserter " + quoted(who) + " reads frame field " + quoted(s.field) + " as " +
+                           std::string(name_of(s.type)) + " but device " + quoted(dev.name()) +
+                           " provides it as " + std::string(name_of(it->type)));
+        }
+      }
+      im.inserts.push_back({d, node, std::make_unique<Staging>(node->slots().size()), {},
+                            std::vector<const void*>(node->slots().size(), nullptr)});
+      inserter_stats_.push_back({dev.name(), node->module(), {}, {}});
+    }
+  }
+
+  // --- who writes what ------------------------------------------------------------------------
+  std::vector<std::string> field_order;  // first appearance, for a stable layout and report
+  std::map<std::string, std::vector<Writer>> writers;
+  const auto add_writer = [&](const std::string& field, Writer w) {
+    if (writers.find(field) == writers.end()) field_order.push_back(field);
+    writers[field].push_back(std::move(w));
+  };
+  for (std::size_t i = 0; i < im.inserts.size(); ++i) {
+    const auto& st = im.inserts[i];
+    for (const BoundSlot& s : st.node->slots()) {
+      if (s.role == Role::model_out) {
+        add_writer(s.field, {im.devices[st.device]->name() + "/" + st.node->module(), s.type, false, i});
+      }
+    }
+  }
+  for (std::size_t p = 0; p < im.processors.size(); ++p) {
+    for (const BoundSlot& s : im.processors[p]->slots()) {
+      if (s.role == Role::data_in) {
+        throw BuildError("processor " + quoted(im.processors[p]->module()) + " declares data input " +
+                         quoted(s.field) + ": processors read only the model");
+      }
+      if (s.role == Role::model_out) add_writer(s.field, {im.processors[p]->module(), s.type, true, p});
+    }
+  }
+
+  // --- which aggregator governs which field -------------------------------------------------
+  std::map<std::string, std::size_t> governor;
+  for (std::size_t a = 0; a < aggregators.size(); ++a) {
+    const AggregatorRegistration& reg = aggregators[a];
+    if (reg.fields.empty()) throw BuildError("aggregator " + quoted(reg.module) + " governs no field");
+    for (const std::string& f : reg.fields) {
+      const auto [it, fresh] = governor.emplace(f, a);
+      if (!fresh) {
+        throw BuildError("field " + quoted(f) + " is governed by two aggregators: " +
+                         quoted(aggregators[it->second].module) + " and " + quoted(reg.module));
+      }
+      const auto w = writers.find(f);
+      if (w == writers.end()) {
+        throw BuildError("aggregator " + quoted(reg.module) + " governs field " + quoted(f) + ", which no inserter writes");
+      }
+      for (const Writer& wr : w->second) {
+        if (wr.is_processor) {
+          throw BuildError("aggregator " + quoted(reg.module) + " governs field " + quoted(f) +
+                           ", but processor " + quoted(wr.name) + " writes it (aggregators govern inserter output)");
+        }
+      }
+    }
+  }
+
+  // --- every written field: one writer, or an aggregator; one type ----------------------------
+  for (const std::string& f : field_order) {
+    const std::vector<Writer>& ws = writers[f];
+    for (const Writer& w : ws) {
+      if (w.type != ws.front().type) {
+        throw BuildError("type mismatch on field " + quoted(f) + ": " + quoted(ws.front().name) + " writes " +
+                         std::string(name_of(ws.front().type)) + " but " + quoted(w.name) + " writes " +
+                         std::string(name_of(w.type)));
+      }
+    }
+    if (ws.size() > 1 && governor.find(f) == governor.end()) {
+      throw BuildError("field " + quoted(f) + " is written by " + quoted(ws[0].name) + " and " + quoted(ws[1].name) +
+                       " but no aggregator governs it");
+    }
+  }
+
+  // --- aggregator nodes: per registration, split by value type, at most three fields each ---
+  std::vector<ColumnSpec> columns;
+  std::map<std::string, std::size_t> field_index;
+  const auto add_field = [&](const std::string& name, const ColumnSpec& spec, FieldType type,
+                             std::string aggregator) {
+    FieldInfo info{name, type, spec.lifetime, columns.size(), {}, std::move(aggregator)};
+    for (const Writer& w : writers[name]) info.writers.push_back(w.name);
+    field_index[name] = fields_.size();
+    fields_.push_back(std::move(info));
+    columns.push_back(spec);
+  };
+  const auto add_group = [&](const std::string& module, std::vector<std::string> group,
+                             std::unique_ptr<AggregatorNode> node, bool implicit) {
+    const std::string label = module + "(" + join(group, ",") + ")";
+    const std::size_t state = columns.size();
+    columns.push_back(node->state_column(label + ".state"));
+    std::vector<std::size_t> outs;
+    for (const std::string& f : group) {
+      outs.push_back(columns.size());
+      add_field(f, node->output_column(f), node->output_type(), implicit ? module + " (implicit)" : module);
+    }
+    node->bind(state, std::move(outs));
+    im.aggregators.push_back({label, std::move(group), std::move(node)});
+  };
+  // Fields of one registration share a node (and its per-voxel shared state) when they have
+  // the same type and the same writers, so every point feeds all of a node's fields at once.
+  const auto writer_set = [&](const std::string& f) {
+    std::vector<std::size_t> ids;
+    for (const Writer& w : writers[f]) ids.push_back(w.index);
+    return ids;
+  };
+  for (const AggregatorRegistration& reg : aggregators) {
+    std::vector<std::string> pending = reg.fields;
+    while (!pending.empty()) {
+      const FieldType t = writers[pending.front()].front().type;
+      const auto ws = writer_set(pending.front());
+      std::vector<std::string> group, rest;
+      for (const std::string& f : pending) {
+        const bool same = writers[f].front().type == t && writer_set(f) == ws && group.size() < 3;
+        (same ? group : rest).push_back(f);
+      }
+      auto node = reg.make(t, group.size());
+      if (!node) {
+        throw BuildError("aggregator " + quoted(reg.module) + " cannot aggregate field " + quoted(group.front()) +
+                         " of type " + std::string(name_of(t)));
+      }
+      add_group(reg.module, std::move(group), std::move(node), false);
+      pending = std::move(rest);
+    }
+  }
+  for (const std::string& f : field_order) {
+    const Writer& w = writers[f].front();
+    if (w.is_processor || governor.count(f) != 0) continue;
+    add_group("latest", {f}, make_aggregator_node(Latest{}, w.type, 1), true);  // single inserter writer
+  }
+  for (const std::string& f : field_order) {
+    const Writer& w = writers[f].front();
+    if (!w.is_processor) continue;
+    ColumnSpec spec = visit_field_type(w.type, [&](auto tag) {
+      using T = decltype(tag);
+      return ColumnSpec{f, sizeof(T), alignof(T), Lifetime::frame, bytes_of(no_value<T>())};
+    });
+    add_field(f, spec, w.type, "");
+  }
+
+  // --- readers: every model input must be written, with the type it is read as --------------
+  const auto check_read = [&](const std::string& module, const BoundSlot& s) {
+    const auto it = field_index.find(s.field);
+    if (it == field_index.end()) {
+      throw BuildError("module " + quoted(module) + " reads field " + quoted(s.field) + ", which no module writes");
+    }
+    const FieldInfo& f = fields_[it->second];
+    if (f.type != s.type) {
+      throw BuildError("type mismatch on field " + quoted(s.field) + ": module " + quoted(module) + " reads it as " +
+                       std::string(name_of(s.type)) + " but it holds " + std::string(name_of(f.type)) +
+                       (f.aggregator.empty() ? "" : " (the output of " + f.aggregator + ")"));
+    }
+  };
+  for (const auto& p : im.processors) {
+    for (const BoundSlot& s : p->slots()) {
+      if (s.role == Role::model_in) check_read(p->module(), s);
+    }
+    if (p->extra_reads().size() > ProcessorNode::kMaxExtraReads) {
+      throw BuildError("processor " + quoted(p->module()) + " reads more than 16 extra fields");
+    }
+    for (const std::string& f : p->extra_reads()) {
+      if (field_index.find(f) == field_index.end()) {
+        throw BuildError("module " + quoted(p->module()) + " reads field " + quoted(f) + ", which no module writes");
+      }
+    }
+  }
+
+  // --- order: stage, then data dependency (writer before reader), ties by registration -------
+  std::vector<GraphNode> nodes;
+  std::vector<std::vector<Edge>> edges;
+  const std::size_t agg0 = im.inserts.size(), proc0 = agg0 + im.aggregators.size();
+  for (std::size_t i = 0; i < im.inserts.size(); ++i) nodes.push_back({0, inserter_stats_[i].device + "/" + inserter_stats_[i].module});
+  for (const auto& a : im.aggregators) nodes.push_back({1, a.name});
+  for (const auto& p : im.processors) nodes.push_back({2, p->module()});
+  edges.resize(nodes.size());
+  std::map<std::string, std::size_t> producer;  // field -> node that finalises it
+  for (std::size_t a = 0; a < im.aggregators.size(); ++a) {
+    for (const std::string& f : im.aggregators[a].fields) {
+      producer[f] = agg0 + a;
+      for (const Writer& w : writers[f]) edges[w.index].push_back({agg0 + a, f});
+    }
+  }
+  for (const std::string& f : field_order) {
+    const Writer& w = writers[f].front();
+    if (w.is_processor) producer[f] = proc0 + w.index;
+  }
+  for (std::size_t p = 0; p < im.processors.size(); ++p) {
+    std::vector<std::string> reads = im.processors[p]->extra_reads();
+    for (const BoundSlot& s : im.processors[p]->slots()) {
+      if (s.role == Role::model_in) reads.push_back(s.field);
+    }
+    for (const std::string& f : reads) {
+      const std::size_t from = producer.at(f);
+      if (from == proc0 + p) {
+        throw BuildError("dependency cycle: " + quoted(nodes[from].name) + " reads field " + quoted(f) + ", which it writes");
+      }
+      edges[from].push_back({proc0 + p, f});
+    }
+  }
+  std::vector<int> indegree(nodes.size(), 0);
+  for (const auto& out : edges) {
+    for (const Edge& e : out) ++indegree[e.to];
+  }
+  using Key = std::pair<int, std::size_t>;  // (stage, registration order)
+  std::priority_queue<Key, std::vector<Key>, std::greater<>> ready;
+  for (std::size_t n = 0; n < nodes.size(); ++n) {
+    if (indegree[n] == 0) ready.push({nodes[n].stage, n});
+  }
+  std::vector<std::size_t> sorted;
+  while (!ready.empty()) {
+    const std::size_t n = ready.top().second;
+    ready.pop();
+    sorted.push_back(n);
+    for (const Edge& e : edges[n]) {
+      if (--indegree[e.to] == 0) ready.push({nodes[e.to].stage, e.to});
+    }
+  }
+  if (sorted.size() != nodes.size()) {
+    // Walk backwards along unresolved edges until a node repeats: that loop is the cycle.
+    std::vector<std::vector<std::pair<std::size_t, std::string>>> incoming(nodes.size());
+    for (std::size_t n = 0; n < nodes.size(); ++n) {
+      for (const Edge& e : edges[n]) {
+        if (indegree[n] > 0 && indegree[e.to] > 0) incoming[e.to].push_back({n, e.field});
+      }
+    }
+    std::size_t at = 0;
+    while (indegree[at] == 0) ++at;
+    std::vector<std::size_t> path;
+    std::vector<int> seen(nodes.size(), -1);
+    while (seen[at] < 0) {
+      seen[at] = static_cast<int>(path.size());
+      path.push_back(at);
+      at = incoming[at].front().first;
+    }
+    std::string text;
+    for (std::size_t i = static_cast<std::size_t>(seen[at]); i < path.size(); ++i) {
+      const std::size_t reader = path[i];
+      const auto& in = incoming[reader].front();
+      text += (text.empty() ? "" : ", ") + quoted(nodes[reader].name) + " reads " + quoted(in.second) +
+              " written by " + quoted(nodes[in.first].name);
+    }
+    throw BuildError("dependency cycle: " + text);
+  }
+  for (std::size_t n : sorted) {
+    StepInfo info{StepInfo::Stage::insert, nodes[n].name, {}, {}};
+    if (n < agg0) {
+      im.order.push_back({StepInfo::Stage::insert, n});
+      for (const BoundSlot& s : im.inserts[n].node->slots()) {
+        (s.role == Role::data_in ? info.reads : info.writes).push_back(s.role == Role::data_in ? "frame." + s.field : s.field);
+      }
+    } else if (n < proc0) {
+      info.stage = StepInfo::Stage::aggregate;
+      im.order.push_back({StepInfo::Stage::aggregate, n - agg0});
+      info.writes = im.aggregators[n - agg0].fields;
+    } else {
+      info.stage = StepInfo::Stage::process;
+      im.order.push_back({StepInfo::Stage::process, n - proc0});
+      const auto& p = im.processors[n - proc0];
+      for (const BoundSlot& s : p->slots()) (s.role == Role::model_in ? info.reads : info.writes).push_back(s.field);
+      for (const std::string& f : p->extra_reads()) info.reads.push_back(f);
+    }
+    step_info_.push_back(std::move(info));
+  }
+
+  // --- memory: the block pool, staging areas, bindings -------------------------------------
+  store_ = std::make_unique<BlockStore>(grid_, std::move(columns), StoreCapacity{options.block_capacity, options.active_capacity});
+  for (auto& p : im.processors) {
+    std::vector<std::size_t> slot_columns, extra_columns;
+    std::vector<FieldType> extra_types;
+    for (const BoundSlot& s : p->slots()) slot_columns.push_back(fields_[field_index.at(s.field)].column);
+    for (const std::string& f : p->extra_reads()) {
+      extra_columns.push_back(fields_[field_index.at(f)].column);
+      extra_types.push_back(fields_[field_index.at(f)].type);
+    }
+    p->bind(std::move(slot_columns), std::move(extra_columns), std::move(extra_types));
+  }
+  for (auto& st : im.inserts) {
+    const auto& slots = st.node->slots();
+    for (std::size_t j = 0; j < slots.size(); ++j) {
+      if (slots[j].role != Role::model_out) continue;
+      st.staging->values[j].assign(Staging::kChunk * size_of(slots[j].type), std::byte{0});
+      im.staging_bytes += st.staging->values[j].size();
+    }
+    im.staging_bytes += Staging::kChunk * 4 * sizeof(std::uint32_t);
+    for (const auto& a : im.aggregators) {
+      Impl::Feed feed{a.node.get()};
+      bool any = false;
+      for (std::size_t g = 0; g < a.fields.size(); ++g) {
+        for (std::size_t j = 0; j < slots.size(); ++j) {
+          if (slots[j].role == Role::model_out && slots[j].field == a.fields[g]) {
+            feed.staging_slot[g] = static_cast<int>(j);
+            any = true;
+          }
+        }
+      }
+      if (any) st.feeds.push_back(feed);
+    }
+  }
+}
+
+Pipeline::~Pipeline() = default;
+
+const FieldInfo* Pipeline::field(std::string_view name) const {
+  for (const FieldInfo& f : fields_) {
+    if (f.name == name) return &f;
+  }
+  return nullptr;
+}
+
+void Pipeline::reset() { store_->reset_frame(); }
+
+void Pipeline::run_inserter(std::size_t index) {
+  Impl::InsertStep& step = impl_->inserts[index];
+  InserterStats& stats = inserter_stats_[index];
+  const std::optional<PointFrame>& frame = impl_->frames[step.device];
+  if (!frame) return;
+  InsertCounts& c = stats.cycle;
+  c.frames = 1;
+  const auto& slots = step.node->slots();
+  for (std::size_t j = 0; j < slots.size(); ++j) {
+    step.data_columns[j] = nullptr;
+    if (slots[j].role != Role::data_in) continue;
+    const FrameColumn* col = frame->find(slots[j].field);
+    if (col == nullptr || col->type != slots[j].type || (col->data == nullptr && frame->count > 0)) {
+      c.frames_rejected = 1;
+      return;
+    }
+    step.data_columns[j] = col->data;
+  }
+  const Device& dev = *impl_->devices[step.device];
+  InsertContext ctx;
+  ctx.R_world_sensor = dev.T_world_sensor().rotation().cast<float>();
+  ctx.t_world_sensor = dev.T_world_sensor().translation().cast<float>();
+  ctx.weight = dev.weight();
+  ctx.stamp_s = frame->stamp_s;
+  Staging& st = *step.staging;
+  for (std::size_t begin = 0; begin < frame->count; begin += Staging::kChunk) {
+    const std::size_t m = std::min(Staging::kChunk, frame->count - begin);
+    step.node->run(step.data_columns.data(), begin, m, st, ctx, grid_.mapping());
+    resolve_ids(*store_, st, m, c);
+    for (const Impl::Feed& feed : step.feeds) {
+      std::array<const void*, 3> values{};
+      for (std::size_t g = 0; g < 3; ++g) {
+        values[g] = feed.staging_slot[g] < 0 ? nullptr : st.values[static_cast<std::size_t>(feed.staging_slot[g])].data();
+      }
+      feed.node->accumulate(*store_, st.ids.data(), m, values.data(), ctx.weight);
+    }
+  }
+  c.points = frame->count;
+  c.inserted = c.points - c.dropped();
+}
+
+void Pipeline::execute() {
+  const auto t_cycle = Clock::now();
+  auto t = Clock::now();
+  reset();
+  timings_[static_cast<std::size_t>(StageId::reset)].add(elapsed_ns(t));
+
+  for (std::size_t d = 0; d < impl_->devices.size(); ++d) impl_->frames[d] = impl_->devices[d]->take();
+  std::array<std::int64_t, 3> stage_ns{};
+  for (std::size_t i = 0; i < inserter_stats_.size(); ++i) inserter_stats_[i].cycle = {};
+  for (const Impl::Step& s : impl_->order) {
+    t = Clock::now();
+    switch (s.stage) {
+      case StepInfo::Stage::insert: run_inserter(s.index); break;
+      case StepInfo::Stage::aggregate: impl_->aggregators[s.index].node->finalize(*store_, executor_); break;
+      case StepInfo::Stage::process: impl_->processors[s.index]->run(*store_, grid_, executor_); break;
+    }
+    stage_ns[static_cast<std::size_t>(s.stage)] += elapsed_ns(t);
+  }
+  for (auto& s : inserter_stats_) s.total += s.cycle;
+  timings_[static_cast<std::size_t>(StageId::insert)].add(stage_ns[0]);
+  timings_[static_cast<std::size_t>(StageId::aggregate)].add(stage_ns[1]);
+  timings_[static_cast<std::size_t>(StageId::process)].add(stage_ns[2]);
+  timings_[static_cast<std::size_t>(StageId::cycle)].add(elapsed_ns(t_cycle));
+  ++cycles_;
+}
+
+void Pipeline::for_each_active(const std::function<void(VoxelIndex)>& f) const {
+  for (const std::uint32_t slot : store_->active_slots()) f(store_->voxel_of_slot(slot));
+}
+
+std::size_t Pipeline::model_bytes() const { return store_->reserved_bytes() + impl_->staging_bytes; }
+
+std::string Pipeline::describe() const {
+  std::ostringstream s;
+  const auto mib = [](std::size_t b) { return static_cast<double>(b) / (1024.0 * 1024.0); };
+  s << "grid: " << grid_.describe() << "\n";
+  s << "threads: " << executor_.threads() << "\n";
+  s << "stages, in execution order:\n";
+  static constexpr const char* kStage[] = {"insert", "aggregate", "process"};
+  for (std::size_t i = 0; i < step_info_.size(); ++i) {
+    const StepInfo& st = step_info_[i];
+    s << "  " << i + 1 << ". " << kStage[static_cast<int>(st.stage)] << "  " << st.name;
+    if (!st.reads.empty()) s << "  reads " << join(st.reads);
+    if (!st.writes.empty()) s << "  writes " << join(st.writes);
+    s << "\n";
+  }
+  s << "fields:\n";
+  for (const FieldInfo& f : fields_) {
+    s << "  " << f.name << "  " << name_of(f.type) << "  " << (f.lifetime == Lifetime::frame ? "frame" : "persistent")
+      << "  written by " << join(f.writers);
+    if (!f.aggregator.empty()) s << " through " << f.aggregator;
+    s << "\n";
+  }
+  s << "columns:\n";
+  for (std::size_t c = 0; c < store_->column_count(); ++c) {
+    const ColumnSpec& spec = store_->column_spec(c);
+    s << "  " << spec.name << "  " << spec.element_bytes << " B/voxel  "
+      << (spec.lifetime == Lifetime::frame ? "active set" : "per block") << "\n";
+  }
+  s << "memory: " << store_->block_capacity() << " blocks of " << BlockStore::kVoxels << " voxels ("
+    << store_->block_bytes() << " B of persistent fields each), active set of " << store_->active_capacity()
+    << " voxels; model " << mib(model_bytes()) << " MiB reserved\n";
+  return s.str();
+}
+
+}  // namespace sc

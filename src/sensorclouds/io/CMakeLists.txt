@@ -1,0 +1,23 @@
+# sc_io: reading and writing point cloud files (PCD v0.7).
+add_library(sc_io
+  pcd.cpp
+  pcd_ascii.cpp
+  pcd_binary.cpp
+  pcd_cloud.cpp
+  pcd_common.cpp
+  pcd_header.cpp)
+target_include_directories(sc_io PUBLIC ${PROJECT_SOURCE_DIR}/src)
+
+# Debian's liblzf ships a CMake package; other systems may only have the bare library.
+find_package(liblzf CONFIG QUIET)
+if(TARGET liblzf::liblzf)
+  set(SC_LZF_TARGET liblzf::liblzf)
+else()
+  find_library(SC_LZF_LIBRARY NAMES lzf REQUIRED)
+  find_path(SC_LZF_INCLUDE_DIR NAMES liblzf/lzf.h REQUIRED)
+  add_library(sc_lzf INTERFACE)
+  target_link_libraries(sc_lzf INTERFACE ${SC_LZF_LIBRARY})
+  target_include_directories(sc_lzf INTERFACE ${SC_LZF_INCLUDE_DIR})
+  set(SC_LZF_TARGET sc_lzf)
+endif()
+target_link_libraries(sc_io PRIVATE sc_flags ${SC_LZF_TARGET})

@@ -1,0 +1,266 @@
+// DATA ascii: one point per line, COUNT values per field in FIELDS order, whitespace-separated.
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <string>
+#include <type_traits>
+
+#include "sensorclouds/io/pcd_detail.hpp"
+
+namespace sc::io::detail {
+namespace {
+
+enum class ParseStatus { kOk, kNotNumeric, kOutOfRange };
+
+bool is_separator(char c) {
+  return c == ' ' || c == '\t' || c == '\r';
+}
+
+bool is_blank(std::string_view text) {
+  for (const char c : text) {
+    if (!is_separator(c) && c != '\v' && c != '\f') {
+      return false;
+    }
+  }
+  return true;
+}
+
+// from_chars reports both overflow and underflow as out of range. Underflow is rounded to a
+// signed zero (the nearest value), overflow stays an error; a wider type tells them apart.
+template <class T>
+bool is_underflow(std::string_view token) {
+  const char* last = token.data() + token.size();
+  if constexpr (std::is_same_v<T, float>) {
+    double wide = 0;
+    const auto result = std::from_chars(token.data(), last, wide);
+    if (result.ec == std::errc{}) {
+      return std::fabs(wide) < 1;
+    }
+  }
+  long double wider = 0;
+  const auto result = std::from_chars(token.data(), last, wider);
+  return result.ec == std::errc{} && std::fabs(wider) < 1;
+}
+
+template <class T>
+ParseStatus parse_number(std::string_view token, T& value) {
+  // from_chars does not accept the leading '+' that some writers emit.
+  if (token.size() > 1 && token[0] == '+' && token[1] != '+' && token[1] != '-') {
+    token.remove_prefix(1);
+  }
+  const char* last = token.data() + token.size();
+  const auto [end, ec] = std::from_chars(token.data(), last, value);
+  if (ec == std::errc::invalid_argument || end != last) {
+    if constexpr (std::is_unsigned_v<T>) {
+      // "-3" for an unsigned field is a number, just not one that fits.
+      std::int64_t negative = 0;
+      const auto [neg_end, neg_ec] = std::from_chars(token.data(), last, negative);
+      if (neg_end == last && (neg_ec == std::errc::result_out_of_range || negative < 0)) {
+        return ParseStatus::kOutOfRange;
+      }
+    }
+    return ParseStatus::kNotNumeric;
+  }
+  if (ec == std::errc::result_out_of_range) {
+    if constexpr (std::is_floating_point_v<T>) {
+      if (is_underflow<T>(token)) {
+        value = token.front() == '-' ? -T{0} : T{0};
+        return ParseStatus::kOk;
+      }
+    }
+    return ParseStatus::kOutOfRange;
+  }
+  return ParseStatus::kOk;
+}
+
+// Parses one token into `out` (SIZE bytes).
+ParseStatus parse_value(std::string_view token, const PcdField& field, std::byte* out) {
+  return visit_value_type(field.type, field.size, [&](auto zero) {
+    auto value = zero;
+    const ParseStatus status = parse_number(token, value);
+    if (status == ParseStatus::kOk) {
+      std::memcpy(out, &value, sizeof(value));
+    }
+    return status;
+  });
+}
+
+// Splits one data line into whitespace-separated tokens.
+class Tokens {
+ public:
+  explicit Tokens(std::string_view line) : line_(line) {}
+
+  // The next token, or an empty view at the end of the line.
+  std::string_view next() {
+    while (pos_ < line_.size() && is_separator(line_[pos_])) {
+      ++pos_;
+    }
+    const std::size_t start = pos_;
+    while (pos_ < line_.size() && !is_separator(line_[pos_])) {
+      ++pos_;
+    }
+    return line_.substr(start, pos_ - start);
+  }
+
+  static std::size_t count(std::string_view line) {
+    Tokens tokens(line);
+    std::size_t n = 0;
+    while (!tokens.next().empty()) {
+      ++n;
+    }
+    return n;
+  }
+
+ private:
+  std::string_view line_;
+  std::size_t pos_ = 0;
+};
+
+class AsciiDecoder {
+ public:
+  AsciiDecoder(std::string_view data, PcdHeader& header) : data_(data), header_(header) {}
+
+  void run() {
+    check_size();
+    for (PcdField& field : header_.fields) {
+      field.data.resize(static_cast<std::size_t>(header_.points * field.bytes_per_point()));
+    }
+    for (std::uint64_t point = 0; point < header_.points; ++point) {
+      std::string_view line;
+      if (!next_data_line(line)) {
+        throw FormatError(cat("data truncated: header declares ", header_.points,
+                              " points but the ascii data ends after ", point));
+      }
+      decode_point(line, point);
+    }
+    check_nothing_follows();
+  }
+
+ private:
+  // Every value takes at least one character and one separator, so a file shorter than that
+  // cannot hold the declared points; checking first keeps a lying header from costing memory.
+  void check_size() {
+    declared_data_bytes(header_);
+    std::optional<std::uint64_t> values = 0;
+    for (const PcdField& field : header_.fields) {
+      values = values ? checked_add(*values, field.count) : std::nullopt;
+    }
+    const auto total = values ? checked_mul(header_.points, *values) : std::nullopt;
+    const auto needed = total ? checked_mul(*total, 2) : std::nullopt;
+    if (!needed || (*needed > 0 && *needed - 1 > data_.size())) {
+      throw FormatError(cat("data truncated: header declares ", header_.points, " points of ",
+                            values.value_or(0), " values but only ", data_.size(),
+                            " bytes of ascii data follow"));
+    }
+    values_per_point_ = static_cast<std::size_t>(*values);
+  }
+
+  // The next non-blank line, or false at the end of the data.
+  bool next_data_line(std::string_view& line) {
+    while (pos_ < data_.size()) {
+      ++line_number_;
+      const std::size_t newline = data_.find('\n', pos_);
+      const std::size_t end = newline == std::string_view::npos ? data_.size() : newline;
+      line = data_.substr(pos_, end - pos_);
+      pos_ = newline == std::string_view::npos ? data_.size() : newline + 1;
+      if (!is_blank(line)) {
+        return true;
+      }
+    }
+    return false;
+  }
+
+  void decode_point(std::string_view line, std::uint64_t point) {
+    Tokens tokens(line);
+    std::size_t column = 0;
+    for (PcdField& field : header_.fields) {
+      std::byte* values = field.data.data() + point * field.bytes_per_point();
+      for (std::size_t element = 0; element < field.count; ++element) {
+        const std::string_view token = tokens.next();
+        if (token.empty()) {
+          throw value_count_error(line);
+        }
+        ++column;
+        decode_value(token, field, values + element * field.size, column);
+      }
+    }
+    if (!tokens.next().empty()) {
+      throw value_count_error(line);
+    }
+  }
+
+  void decode_value(std::string_view token, const PcdField& field, std::byte* out,
+                    std::size_t column) const {
+    const ParseStatus status = parse_value(token, field, out);
+    if (status == ParseStatus::kOk) {
+      return;
+    }
+    // Padding carries no information, and some writers put placeholders there: keep zeros.
+    if (field.name == "_") {
+      return;
+    }
+    const std::string where = cat(" at data line ", line_number_, ", column ", column);
+    if (status == ParseStatus::kOutOfRange) {
+      throw FormatError(cat("value ", in_quotes(token), " is out of range for ",
+                            type_name(field.type, field.size), " field ", in_quotes(field.name),
+                            where));
+    }
+    throw FormatError(cat("non-numeric value ", in_quotes(token), where));
+  }
+
+  FormatError value_count_error(std::string_view line) const {
+    return FormatError(cat("data line ", line_number_, " has ", Tokens::count(line),
+                           " values but the fields need ", values_per_point_));
+  }
+
+  void check_nothing_follows() {
+    std::string_view line;
+    if (next_data_line(line)) {
+      throw FormatError(cat("more data than the ", header_.points,
+                            " points the header declares, at data line ", line_number_));
+    }
+  }
+
+  std::string_view data_;
+  PcdHeader& header_;
+  std::size_t values_per_point_ = 0;
+  std::size_t pos_ = 0;
+  std::size_t line_number_ = 0;
+};
+
+// Appends one value; floats use the shortest text that reads back to the same bits.
+void append_value(std::string& out, const PcdField& field, const std::byte* bytes) {
+  visit_value_type(field.type, field.size, [&](auto zero) {
+    auto value = zero;
+    std::memcpy(&value, bytes, sizeof(value));
+    std::array<char, 64> buffer{};
+    const auto result = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
+    out.append(buffer.data(), result.ptr);
+  });
+}
+
+}  // namespace
+
+void decode_ascii(std::string_view data, PcdHeader& header) {
+  AsciiDecoder(data, header).run();
+}
+
+void encode_ascii(const PcdCloud& cloud, std::string& out) {
+  for (std::size_t point = 0; point < cloud.size(); ++point) {
+    bool first = true;
+    for (const PcdField& field : cloud.fields()) {
+      const std::byte* values = field.data.data() + point * field.bytes_per_point();
+      for (std::size_t element = 0; element < field.count; ++element) {
+        if (!first) {
+          out += ' ';
+        }
+        first = false;
+        append_value(out, field, values + element * field.size);
+      }
+    }
+    out += '\n';
+  }
+}
+
+}  // namespace sc::io::detail

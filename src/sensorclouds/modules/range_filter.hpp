@@ -1,0 +1,36 @@
+// Marks the voxels whose field lies in [lo, hi]: the paper's ThermalFilter (36.1-37.2 degC on a
+// temperature field) is one instance.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "sensorclouds/core/module.hpp"
+
+namespace sc {
+
+struct RangeFilter {
+  static constexpr std::string_view name = "range_filter";
+  using contract = Contract<ModelIn<"value", float>, ModelOut<"mask", std::uint8_t>>;
+
+  std::string field = "temperature";  // the f32 field tested
+  float lo = 36.1f;
+  float hi = 37.2f;
+  std::string mask = "mask";  // the u8 field written: 1 inside [lo, hi], else 0
+
+  Bindings bindings() const { return {{"value", field}, {"mask", mask}}; }
+
+  template <class View>
+  void operator()(View& v) const {
+    const float x = v.template read<"value">();
+    v.template write<"mask">(static_cast<std::uint8_t>(x >= lo && x <= hi));  // NaN -> 0
+  }
+};
+
+/// The paper's ThermalFilter: skin temperature on the "temperature" field, into "human".
+inline RangeFilter thermal_filter(float lo_degc = 36.1f, float hi_degc = 37.2f) {
+  return RangeFilter{.field = "temperature", .lo = lo_degc, .hi = hi_degc, .mask = "human"};
+}
+
+}  // namespace sc

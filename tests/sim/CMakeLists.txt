@@ -1,0 +1,7 @@
+sc_add_test(sc_sim_test
+  SOURCES
+    shapes_test.cpp
+    scene_test.cpp
+    depth_camera_test.cpp
+    bench_scene_test.cpp
+  LIBS sc_sim)
