@@ -35,6 +35,7 @@ if(SC_SANITIZE)
 endif()
 
 add_subdirectory(src/sensorclouds)
+add_subdirectory(peers)
 add_subdirectory(examples)
 
 if(SC_BUILD_TESTS)

@@ -6,7 +6,7 @@
 
 #include <memory>
 
-#include "peers/pcl_peer.hpp"
+#include "pcl_peer.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
 #include "sensorclouds/modules/mean.hpp"
 #include "sensorclouds/modules/points_inserter.hpp"

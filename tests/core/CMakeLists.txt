@@ -1,0 +1,17 @@
+sc_add_test(sc_build_errors_test SOURCES build_errors_test.cpp LIBS sc_core)
+
+# Compile-fail tests: a kernel touching a field outside its contract must not compile. Each case
+# compiles one file with the compiler alone and passes only on the contract's static_assert;
+# case 0 (the same file, no violation) must compile, so the cases cannot pass by accident.
+set(_cf_src ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/contract_violation.cpp)
+set(_cf_flags -std=c++20 -fsyntax-only -I${PROJECT_SOURCE_DIR}/src
+    -I$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>)
+add_test(NAME contract.compiles_when_respected
+         COMMAND ${CMAKE_CXX_COMPILER} ${_cf_flags} -DSC_VIOLATION=0 ${_cf_src} COMMAND_EXPAND_LISTS)
+foreach(case 1 2 3 4 5)
+  add_test(NAME contract.violation_${case}_does_not_compile
+           COMMAND ${CMAKE_CXX_COMPILER} ${_cf_flags} -DSC_VIOLATION=${case} ${_cf_src} COMMAND_EXPAND_LISTS)
+  set_tests_properties(contract.violation_${case}_does_not_compile PROPERTIES
+                       PASS_REGULAR_EXPRESSION "not declared as a (model input|model output|data input) in the module's contract")
+endforeach()
+sc_add_test(sc_no_allocation_test SOURCES no_allocation_test.cpp LIBS sc_core)

@@ -1,9 +1,11 @@
 #pragma once
-// Random variates that are bit-identical on every standard library.
+// Random variates that do not depend on the standard library's implementation.
 //
 // std::uniform_real_distribution and std::normal_distribution use implementation-defined
 // algorithms, so the same seed gives different numbers under libstdc++ and libc++. The raw output
-// of std::mt19937_64 is fixed by the standard, so we build our variates on it directly.
+// of std::mt19937_64 is fixed by the standard, so we build our variates on it directly. What is
+// left to the platform is std::log in the normal variates: sqrt is exactly rounded by IEEE 754,
+// log is not required to be, though mainstream libms agree on it in practice.
 
 #include <cmath>
 #include <limits>

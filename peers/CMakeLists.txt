@@ -1,0 +1,12 @@
+# The libraries we compare ourselves with, behind interfaces that name none of their types.
+find_package(PCL 1.10 QUIET COMPONENTS common filters)
+if(PCL_FOUND)
+  # Compiled with PCL's flags only: Debian's PCL is built for baseline x86-64, and Eigen's
+  # alignment (part of the ABI) differs under -march=native.
+  add_library(sc_pcl_peer STATIC pcl_peer.cpp)
+  target_include_directories(sc_pcl_peer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(sc_pcl_peer PRIVATE ${PCL_DEFINITIONS})
+  target_link_libraries(sc_pcl_peer PRIVATE ${PCL_LIBRARIES})
+else()
+  message(STATUS "PCL not found: comparisons with PCL are skipped")
+endif()

@@ -1,0 +1,152 @@
+// After build and one warm-up cycle, a pipeline cycle allocates nothing: every operator new and
+// every malloc in this process is counted while 100 cycles run.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <random>
+
+#include "fixtures/test_modules.hpp"
+#include "sensorclouds/core/sensor_cloud.hpp"
+#include "sensorclouds/modules/count.hpp"
+#include "sensorclouds/modules/export.hpp"
+#include "sensorclouds/modules/extremum.hpp"
+#include "sensorclouds/modules/log_odds.hpp"
+#include "sensorclouds/modules/mean.hpp"
+#include "sensorclouds/modules/points_inserter.hpp"
+#include "sensorclouds/modules/range_filter.hpp"
+
+namespace {
+
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+
+void count() {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
+
+}  // namespace
+
+// Every allocation path of the process: the C++ operators and the C allocator (glibc lets a
+// program replace malloc and friends; the originals stay reachable as __libc_*).
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+void __libc_free(void*);
+void* malloc(std::size_t n) {
+  count();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t s) {
+  count();
+  return __libc_calloc(n, s);
+}
+void* realloc(void* p, std::size_t n) {
+  count();
+  return __libc_realloc(p, n);
+}
+int posix_memalign(void** out, std::size_t align, std::size_t n) {
+  count();
+  *out = __libc_memalign(align, n);
+  return *out == nullptr ? ENOMEM : 0;
+}
+void* aligned_alloc(std::size_t align, std::size_t n) {
+  count();
+  return __libc_memalign(align, n);
+}
+}
+
+void* operator new(std::size_t n) {
+  count();
+  if (void* p = __libc_malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  count();
+  if (void* p = __libc_memalign(static_cast<std::size_t>(a), n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { __libc_free(p); }
+void operator delete[](void* p) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+
+namespace sc {
+namespace {
+
+// A cloud with surfaces, NaN, Inf and points outside the grid.
+test::XyzFrame make_cloud(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  test::XyzFrame f;
+  for (int i = 0; i < 20000; ++i) f.add(u(rng), u(rng), 0.3f * std::sin(3.0f * static_cast<float>(i)));
+  for (int i = 0; i < 200; ++i) f.add(std::nanf(""), 0.0f, 0.0f);
+  for (int i = 0; i < 200; ++i) f.add(INFINITY, 0.0f, 0.0f);
+  for (int i = 0; i < 200; ++i) f.add(50.0f, 0.0f, 0.0f);
+  return f;
+}
+
+class NoAllocation : public ::testing::TestWithParam<int> {};
+
+TEST_P(NoAllocation, HundredCyclesAfterWarmUpAllocateNothing) {
+  test::XyzFrame a = make_cloud(1), b = make_cloud(2);
+  Device camera("camera", xyz_fields()), laser("laser", xyz_fields());
+  camera.register_inserter<PointsInserter>().register_inserter(HitsInserter{});
+  laser.register_inserter<PointsInserter>();
+  ExportBuffer out(50000);
+  SensorCloud cloud(128, 0.025, Origin::center(), PipelineOptions{.threads = GetParam()});
+  cloud.add_devices(camera, laser)
+      .register_aggregator<Mean>({"x", "y"})
+      .register_aggregator<Max>({"z"})
+      .register_aggregator<LogOddsOccupancy>({"occupancy"})
+      .register_processor(RangeFilter{.field = "z", .lo = 0.0f, .hi = 1.0f, .mask = "upper"})
+      .register_processor(test::Scale{.in = "x", .out = "x2"})
+      .register_processor(Export{.mask = "upper", .fields = {"x", "y", "z", "occupancy"}, .out = &out});
+  cloud.build_pipeline();
+  const PointFrame fa = a.frame(), fb = b.frame();
+
+  const auto cycle = [&](std::uint64_t i) {
+    PointFrame f = (i % 2 == 0) ? fa : fb;  // alternate clouds so blocks come and go
+    f.sequence = i;
+    camera.submit(f);
+    laser.submit(fb);
+    cloud.execute_pipeline();
+  };
+  cycle(0);  // warm-up: the thread pool starts its workers
+  g_allocations = 0;
+  g_counting = true;
+  for (std::uint64_t i = 1; i <= 100; ++i) cycle(i);
+  g_counting = false;
+
+  EXPECT_EQ(g_allocations.load(), 0);
+  // The cycles did real work, so the count above is not vacuous.
+  EXPECT_GT(cloud.pipeline().active_voxels(), 10000u);
+  EXPECT_GT(out.size(), 1000u);
+  EXPECT_EQ(cloud.pipeline().cycles(), 101u);
+}
+
+TEST(AllocationCounter, CountsAllocations) {
+  g_allocations = 0;
+  g_counting = true;
+  auto* v = new std::vector<int>(100);
+  void* m = std::malloc(64);
+  g_counting = false;
+  delete v;
+  std::free(m);
+  EXPECT_GE(g_allocations.load(), 3);
+}
+
+INSTANTIATE_TEST_SUITE_P(Threads, NoAllocation, ::testing::Values(1, 2));
+
+}  // namespace
+}  // namespace sc

@@ -1,0 +1,5 @@
+sc_add_test(sc_voxelize_test SOURCES voxelize_test.cpp LIBS sc_tools sc_io)
+if(TARGET sc_pcl_peer)
+  target_link_libraries(sc_voxelize_test PRIVATE sc_pcl_peer)
+  target_compile_definitions(sc_voxelize_test PRIVATE SC_HAVE_PCL)
+endif()
