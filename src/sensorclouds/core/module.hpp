@@ -40,7 +40,11 @@ concept PointInserterModule =
     };
 
 template <class P>
-concept ProcessorModule = HasContract<P> && requires(P& p, VoxelView<typename P::contract>& v) { p(v); };
+concept ProcessorModule = HasContract<P> && requires(P& p, VoxelView<typename P::contract, false>& v,
+                                                     VoxelView<typename P::contract, true>& d) {
+  p(v);
+  p(d);
+};
 
 using Bindings = std::vector<std::pair<std::string, std::string>>;
 

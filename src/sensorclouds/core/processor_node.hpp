@@ -107,7 +107,8 @@ class ProcessorNodeImpl final : public ProcessorNode {
 
  private:
   // Binds the view's columns; frame columns once, persistent ones per block (set_block).
-  void bind_view(VoxelView<C>& v, BlockStore& store, const Grid& grid,
+  template <bool kDense>
+  void bind_view(VoxelView<C, kDense>& v, BlockStore& store, const Grid& grid,
                  std::array<const std::byte*, kMaxExtraReads>& extra) const {
     v.grid_ = &grid;
     v.store_ = &store;
@@ -125,7 +126,7 @@ class ProcessorNodeImpl final : public ProcessorNode {
     }
     v.extra_ = {extra.data(), extra_columns_.size()};
   }
-  void set_block(VoxelView<C>& v, BlockStore& store, std::uint32_t block,
+  void set_block(VoxelView<C, false>& v, BlockStore& store, std::uint32_t block,
                  std::array<const std::byte*, kMaxExtraReads>& extra) const {
     for (std::size_t s = 0; s < C::size; ++s) {
       if ((v.frame_slots_ >> s & 1u) == 0) v.columns_[s] = store.block_column(block, slot_columns_[s]);
@@ -142,10 +143,22 @@ class ProcessorNodeImpl final : public ProcessorNode {
     bind_view(v, store, grid, extra);
     const bool all_frame = has_only_frame_columns(v);
     const auto slots = store.active_slots();
+    if (all_frame) {
+      // Only dense frame arrays: a plain loop over the active numbers.
+      VoxelView<C, true> d;
+      bind_view(d, store, grid, extra);
+      for (std::size_t id = begin; id < end; ++id) {
+        d.id_ = static_cast<std::uint32_t>(id);
+        d.slot_ = slots[id];
+        d.clear_frame_outputs();
+        kernel(d);
+      }
+      return;
+    }
     std::uint32_t block = BlockStore::kNone;
     for (std::size_t id = begin; id < end; ++id) {
       const std::uint32_t slot = slots[id];
-      if (!all_frame && BlockStore::block_of(slot) != block) {
+      if (BlockStore::block_of(slot) != block) {
         block = BlockStore::block_of(slot);
         set_block(v, store, block, extra);
       }
@@ -177,7 +190,7 @@ class ProcessorNodeImpl final : public ProcessorNode {
     }
   }
 
-  bool has_only_frame_columns(const VoxelView<C>& v) const {
+  bool has_only_frame_columns(const VoxelView<C, false>& v) const {
     const std::uint64_t all = C::size == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << C::size) - 1;
     const std::uint64_t extra_all =
         extra_columns_.size() == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << extra_columns_.size()) - 1;

@@ -21,7 +21,10 @@ namespace sc {
 enum DropCode : std::int32_t { kOutOfGrid = -1, kNonFinite = -2, kNotPlaced = -3 };
 
 /// A processor's (or voxel-driven inserter's) window on one voxel of the model.
-template <class C>
+///
+/// kDense: every slot is a frame field and the voxel is active, so each access is a plain index
+/// into a dense array (the common case, and the one loops over the active set vectorise).
+template <class C, bool kDense = false>
 class VoxelView {
  public:
   template <FixedString Name>
@@ -29,8 +32,8 @@ class VoxelView {
     constexpr std::size_t i = C::template index_of<Role::model_in, Name>();
     static_assert(i < C::size, "read<>(): field not declared as a model input in the module's contract");
     using T = typename C::template slot_type<i>;
-    const bool frame = (frame_slots_ >> i & 1u) != 0;
-    if (frame && !active_) return no_value<T>();  // a frame field not set this cycle
+    const bool frame = kDense || (frame_slots_ >> i & 1u) != 0;
+    if (!kDense && frame && !active_) return no_value<T>();  // a frame field not set this cycle
     T v;
     std::memcpy(&v, columns_[i] + (frame ? id_ : local_) * sizeof(T), sizeof(T));
     return v;
@@ -43,20 +46,20 @@ class VoxelView {
     constexpr std::size_t i = C::template index_of<Role::model_out, Name>();
     static_assert(i < C::size, "write<>(): field not declared as a model output in the module's contract");
     using T = typename C::template slot_type<i>;
-    const bool frame = (frame_slots_ >> i & 1u) != 0;
-    if (frame && !active_) return;
+    const bool frame = kDense || (frame_slots_ >> i & 1u) != 0;
+    if (!kDense && frame && !active_) return;
     const T v = static_cast<T>(value);
     std::memcpy(columns_[i] + (frame ? id_ : local_) * sizeof(T), &v, sizeof(T));
   }
 
   /// Whether the voxel was touched this cycle (always true for processors over active voxels).
-  bool active() const { return active_; }
+  bool active() const { return kDense || active_; }
 
   /// Fields named at registration rather than in the contract (e.g. an export's chosen fields),
   /// read as raw bytes; only the fields the module declared are reachable.
   std::size_t extra_count() const { return extra_.size(); }
   const std::byte* extra(std::size_t k, std::size_t element_bytes) const {
-    const bool frame = (extra_frame_ >> k & 1u) != 0;
+    const bool frame = kDense || (extra_frame_ >> k & 1u) != 0;
     return extra_[k] + (frame ? id_ : local_) * element_bytes;
   }
 
@@ -90,7 +93,7 @@ class VoxelView {
   void clear_output() {
     if constexpr (C::slots[I].role == Role::model_out) {
       using T = typename C::template slot_type<I>;
-      if ((frame_slots_ >> I & 1u) != 0) {
+      if (kDense || (frame_slots_ >> I & 1u) != 0) {
         const T v = no_value<T>();
         std::memcpy(columns_[I] + id_ * sizeof(T), &v, sizeof(T));
       }
