@@ -106,6 +106,18 @@ std::uint32_t BlockStore::find(std::uint32_t bx, std::uint32_t by, std::uint32_t
   return super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
 }
 
+void BlockStore::reclaim() {
+  for (std::size_t i = live_count_; i-- > 0;) {
+    if (active_mask_[live_[i]] == 0) release(live_[i]);
+  }
+}
+
+void BlockStore::make_room(std::size_t blocks) {
+  const bool short_of_blocks = free_count_ < blocks;
+  const bool short_of_supers = super_free_count_ < blocks && super_free_.size() < super_of_.size();
+  if ((short_of_blocks || short_of_supers) && !has_persistent_) reclaim();
+}
+
 std::uint32_t BlockStore::allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
   std::uint32_t& s = super_of_[super_index(bx, by, bz)];
   if (s == kNone) {
@@ -143,14 +155,8 @@ void BlockStore::release(std::uint32_t block) {
 }
 
 void BlockStore::reset_frame() {
-  // Without persistent fields a block holds nothing past its frame: blocks the last cycle did
-  // not touch go back to the pool, and the touched ones stay for the next cycle, which in a
-  // static cell hits the same blocks again. O(live) = O(touched in the last two cycles).
-  if (!has_persistent_) {
-    for (std::size_t i = live_count_; i-- > 0;) {
-      if (active_mask_[live_[i]] == 0) release(live_[i]);
-    }
-  }
+  // Blocks stay allocated: the next cycle of a static cell hits the same blocks again, and
+  // blocks without persistent fields are reclaimed when the pool runs dry (allocate_block).
   for (std::size_t i = 0; i < touched_count_; ++i) active_mask_[touched_[i]] = 0;
   touched_count_ = 0;
   active_count_ = 0;

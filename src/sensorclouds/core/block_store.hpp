@@ -103,6 +103,10 @@ class BlockStore {
     }
     return allocate_block(bx, by, bz);
   }
+  /// Before allocating up to `blocks` blocks: without persistent fields, a block not active this
+  /// cycle holds nothing, so when the pool runs short such blocks go back to it. O(live blocks),
+  /// and only when the pool is short. Call it where no allocated block awaits its first touch.
+  void make_room(std::size_t blocks);
   /// The block at those coordinates, or kNone (never allocates).
   std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const;
   std::array<std::uint32_t, 3> block_coords(std::uint32_t block) const { return coords_[block]; }
@@ -123,22 +127,33 @@ class BlockStore {
     active_slot_[id] = slot_of(block, local);
     return id;
   }
-  /// touch() without branches, for callers that checked the active set has room for every voxel
-  /// they will touch (active_count() + n <= active_capacity()).
-  std::uint32_t touch_unchecked(std::uint32_t block, std::uint32_t local) {
-    const Mask bit = Mask{1} << local;
-    const Mask mask = active_mask_[block];
-    std::uint32_t& id_ref = active_id_[std::size_t{block} * kVoxels + local];
-    const bool seen = (mask & bit) != 0;
-    const auto fresh = static_cast<std::uint32_t>(active_count_);
-    const std::uint32_t id = seen ? id_ref : fresh;
-    touched_[touched_count_] = block;
-    touched_count_ += mask == 0;
-    active_mask_[block] = mask | bit;
-    id_ref = id;
-    active_slot_[id] = slot_of(block, local);
-    active_count_ += !seen;
-    return id;
+  /// touch() for many voxels at once: slots[k] (or kNone) becomes the voxel's active number.
+  /// The caller checked the active set has room for all of them.
+  void touch_all(std::uint32_t* slots, std::size_t n) {
+    // Counters in locals: stored through the tables' pointers they would be reloaded per voxel.
+    std::size_t active = active_count_, touched = touched_count_;
+    Mask* masks = active_mask_.data();
+    std::uint32_t* ids = active_id_.get();
+    std::uint32_t* slot_of_id = active_slot_.get();
+    std::uint32_t* touched_blocks = touched_.get();
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t slot = slots[k];
+      if (slot == kNone) continue;
+      const std::uint32_t block = block_of(slot);
+      const Mask bit = Mask{1} << local_of(slot);
+      const Mask mask = masks[block];
+      const bool seen = (mask & bit) != 0;
+      const std::uint32_t id = seen ? ids[slot] : static_cast<std::uint32_t>(active);
+      touched_blocks[touched] = block;
+      touched += mask == 0;
+      masks[block] = mask | bit;
+      ids[slot] = id;
+      slot_of_id[id] = slot;
+      active += !seen;
+      slots[k] = id;
+    }
+    active_count_ = active;
+    touched_count_ = touched;
   }
   bool is_active(std::uint32_t block, std::uint32_t local) const {
     return (active_mask_[block] >> local & 1u) != 0;
@@ -160,8 +175,7 @@ class BlockStore {
             static_cast<std::int32_t>((c[2] << kEdgeBits) + (l >> (2 * kEdgeBits)))};
   }
 
-  /// Empties the active set, so every frame field reads as reset, and returns the blocks to the
-  /// pool when no persistent field keeps them. O(touched blocks).
+  /// Empties the active set, so every frame field reads as reset. O(touched blocks).
   void reset_frame();
 
   /// Bytes this store holds (pool, active set, index), all reserved at construction.
@@ -177,6 +191,7 @@ class BlockStore {
   }
   std::uint32_t allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz);
   void release(std::uint32_t block);
+  void reclaim();
 
   struct AlignedDelete {
     void operator()(std::byte* p) const;

@@ -100,17 +100,19 @@ void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, Inse
 void resolve_ids(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts) {
   constexpr int e = BlockStore::kEdgeBits;
   constexpr std::int32_t m = BlockStore::kEdge - 1;
+  store.make_room(count);
   // Fast path: the active set has room for the whole chunk, so touching needs no checks.
   if (store.active_count() + count > store.active_capacity()) return resolve_ids_checked(store, st, count, counts);
+  // Pass 1: each point's slot (block and voxel in it).
   for (std::size_t k = 0; k < count; ++k) {
     const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
-    std::uint32_t id = BlockStore::kNone;
+    std::uint32_t slot = BlockStore::kNone;
     if ((x | y | z) >= 0) [[likely]] {
       const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
                                                       static_cast<std::uint32_t>(y >> e),
                                                       static_cast<std::uint32_t>(z >> e));
       if (b != BlockStore::kNone) [[likely]] {
-        id = store.touch_unchecked(b, static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
+        slot = BlockStore::slot_of(b, static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
       } else {
         ++counts.overflow;
       }
@@ -119,15 +121,15 @@ void resolve_ids(BlockStore& store, Staging& st, std::size_t count, InsertCounts
       counts.not_placed += x == kNotPlaced;
       counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
     }
-    st.ids[k] = id;
+    st.ids[k] = slot;
   }
+  // Pass 2: slots to active-set numbers.
+  store.touch_all(st.ids.data(), count);
 }
 
 void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts) {
   constexpr int e = BlockStore::kEdgeBits;
   constexpr std::int32_t m = BlockStore::kEdge - 1;
-  std::uint32_t last_key = BlockStore::kNone;
-  std::uint32_t last_block = BlockStore::kNone;
   for (std::size_t k = 0; k < count; ++k) {
     const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
     st.ids[k] = BlockStore::kNone;
@@ -137,19 +139,12 @@ void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, Inse
       counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
       continue;
     }
-    const auto bx = static_cast<std::uint32_t>(x >> e), by = static_cast<std::uint32_t>(y >> e),
-               bz = static_cast<std::uint32_t>(z >> e);
-    const std::uint32_t key = (bz << 10 | by) << 10 | bx;  // at most 1024 blocks per axis
-    if (key != last_key) {
-      last_block = store.find_or_allocate(bx, by, bz);
-      last_key = key;
-    }
-    if (last_block == BlockStore::kNone) {
-      ++counts.overflow;
-      continue;
-    }
-    const auto local = static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e));
-    const std::uint32_t id = store.touch(last_block, local);
+    const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e), static_cast<std::uint32_t>(y >> e),
+                                                    static_cast<std::uint32_t>(z >> e));
+    const std::uint32_t id =
+        b == BlockStore::kNone
+            ? BlockStore::kNone
+            : store.touch(b, static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
     counts.overflow += id == BlockStore::kNone;
     st.ids[k] = id;
   }

@@ -52,10 +52,10 @@ struct TrustMean {
     T weighted_sum{};
   };
   struct Shared {
-    float weight_sum = 0.0f;
+    double weight_sum = 0.0;  // double: f64 fields keep their precision
   };
 
-  void share(Shared& s, float weight) const { s.weight_sum += weight; }
+  void share(Shared& s, float weight) const { s.weight_sum += static_cast<double>(weight); }
   template <class T>
   void accumulate(State<T>& s, const T& v, float weight) const {
     if constexpr (std::is_same_v<T, Vec3f>) {
@@ -66,12 +66,12 @@ struct TrustMean {
   }
   template <class T>
   void finalize(const State<T>& s, const Shared& shared, T& out) const {
-    const float w = shared.weight_sum;
-    if (!(w > 0.0f)) return;
+    if (!(shared.weight_sum > 0.0)) return;
     if constexpr (std::is_same_v<T, Vec3f>) {
+      const auto w = static_cast<float>(shared.weight_sum);
       out = {s.weighted_sum.x / w, s.weighted_sum.y / w, s.weighted_sum.z / w};
     } else {
-      out = s.weighted_sum / static_cast<T>(w);
+      out = s.weighted_sum / static_cast<T>(shared.weight_sum);
     }
   }
 };
