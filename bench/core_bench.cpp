@@ -31,11 +31,13 @@ struct InsertSmall {
   explicit InsertSmall(int threads)
       : camera("camera", sc::xyz_fields(), bench_cloud().T_world_sensor) {
     const auto& c = bench_cloud();
-    columns = {{"x", sc::FieldType::f32, c.x.data()}, {"y", sc::FieldType::f32, c.y.data()},
+    columns = {{"x", sc::FieldType::f32, c.x.data()},
+               {"y", sc::FieldType::f32, c.y.data()},
                {"z", sc::FieldType::f32, c.z.data()}};
     camera.register_inserter<sc::PointsInserter>();
-    cloud = std::make_unique<sc::SensorCloud>(sc::GridConfig{256, 0.025, sc::Origin::center()},
-                                              sc::PipelineOptions{.block_capacity = 8192, .active_capacity = 65536, .threads = threads});
+    cloud = std::make_unique<sc::SensorCloud>(
+        sc::GridConfig{256, 0.025, sc::Origin::center()},
+        sc::PipelineOptions{.block_capacity = 8192, .active_capacity = 65536, .threads = threads});
     cloud->add_devices(camera)
         .complete_device_registration()
         .register_aggregator<sc::Mean>({"x", "y", "z"})
@@ -60,7 +62,13 @@ void BM_SensorClouds_Cycle(benchmark::State& state) {
   const sc::Pipeline& p = app.cloud->pipeline();
   for (auto _ : state) {
     app.cycle();
-    state.SetIterationTime(stage_seconds(p, sc::StageId::cycle) - stage_seconds(p, sc::StageId::process));
+    state.SetIterationTime(stage_seconds(p, sc::StageId::cycle) -
+                           stage_seconds(p, sc::StageId::process));
+  }
+  for (auto [name, id] : {std::pair{"insert_us", sc::StageId::insert},
+                          std::pair{"aggregate_us", sc::StageId::aggregate},
+                          std::pair{"reset_us", sc::StageId::reset}}) {
+    state.counters[name] = p.timing(id).summary().p50_us;
   }
   state.counters["voxels"] = static_cast<double>(p.active_voxels());
   state.counters["blocks"] = static_cast<double>(p.store().live_blocks().size());
@@ -80,13 +88,18 @@ void BM_SensorClouds_ProcessActive(benchmark::State& state) {
   }
   state.counters["voxels"] = static_cast<double>(p.active_voxels());
 }
-BENCHMARK(BM_SensorClouds_ProcessActive)->Arg(1)->Arg(2)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SensorClouds_ProcessActive)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_PCL_VoxelGrid(benchmark::State& state) {
   const sc::sim::PointsSoA world = sc::sim::to_world(bench_cloud());
   sc::bench::PclVoxelGrid grid(world.x, world.y, world.z, 0.025f,
-                               state.range(0) == 0 ? sc::bench::PclVoxelGrid::Kind::voxel_grid
-                                                   : sc::bench::PclVoxelGrid::Kind::approximate_voxel_grid);
+                               state.range(0) == 0
+                                   ? sc::bench::PclVoxelGrid::Kind::voxel_grid
+                                   : sc::bench::PclVoxelGrid::Kind::approximate_voxel_grid);
   std::size_t voxels = 0;
   for (auto _ : state) voxels = grid.run();
   state.counters["voxels"] = static_cast<double>(voxels);

@@ -27,9 +27,13 @@ struct SpherePoints {
       y.push_back(c.y() + r * std::sin(theta) * std::sin(phi));
       z.push_back(c.z() + r * std::cos(theta));
     }
-    columns = {{"x", sc::FieldType::f32, x.data()}, {"y", sc::FieldType::f32, y.data()}, {"z", sc::FieldType::f32, z.data()}};
+    columns = {{"x", sc::FieldType::f32, x.data()},
+               {"y", sc::FieldType::f32, y.data()},
+               {"z", sc::FieldType::f32, z.data()}};
   }
-  sc::PointFrame frame(std::uint64_t seq) const { return {static_cast<double>(seq) / 30.0, seq, x.size(), columns}; }
+  sc::PointFrame frame(std::uint64_t seq) const {
+    return {static_cast<double>(seq) / 30.0, seq, x.size(), columns};
+  }
 };
 
 }  // namespace

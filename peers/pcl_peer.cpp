@@ -15,12 +15,13 @@ struct PclVoxelGrid::Impl {
   Kind kind = Kind::voxel_grid;
 };
 
-PclVoxelGrid::PclVoxelGrid(std::span<const float> x, std::span<const float> y, std::span<const float> z,
-                           float leaf_m, Kind kind)
+PclVoxelGrid::PclVoxelGrid(std::span<const float> x, std::span<const float> y,
+                           std::span<const float> z, float leaf_m, Kind kind)
     : impl_(std::make_unique<Impl>()) {
   impl_->kind = kind;
   impl_->input->reserve(x.size());
-  for (std::size_t i = 0; i < x.size(); ++i) impl_->input->push_back(pcl::PointXYZ(x[i], y[i], z[i]));
+  for (std::size_t i = 0; i < x.size(); ++i)
+    impl_->input->push_back(pcl::PointXYZ(x[i], y[i], z[i]));
   impl_->grid.setInputCloud(impl_->input);
   impl_->grid.setLeafSize(leaf_m, leaf_m, leaf_m);
   impl_->approximate.setInputCloud(impl_->input);

@@ -12,7 +12,8 @@ namespace sc::bench {
 class PclVoxelGrid {
  public:
   enum class Kind { voxel_grid, approximate_voxel_grid };
-  PclVoxelGrid(std::span<const float> x, std::span<const float> y, std::span<const float> z, float leaf_m, Kind kind);
+  PclVoxelGrid(std::span<const float> x, std::span<const float> y, std::span<const float> z,
+               float leaf_m, Kind kind);
   ~PclVoxelGrid();
   /// Runs the filter once; returns the number of output points (voxels).
   std::size_t run();

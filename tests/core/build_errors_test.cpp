@@ -17,7 +17,10 @@ using ::testing::HasSubstr;
 
 class BuildErrors : public ::testing::Test {
  protected:
-  BuildErrors() : cloud(64, 0.05, Origin::center()), camera("camera", xyz_fields()), laser("laser", xyz_fields()) {}
+  BuildErrors()
+      : cloud(64, 0.05, Origin::center()),
+        camera("camera", xyz_fields()),
+        laser("laser", xyz_fields()) {}
 
   /// The message of the BuildError that build_pipeline() throws (fails the test if none).
   std::string build_error() {
@@ -36,29 +39,39 @@ class BuildErrors : public ::testing::Test {
 
 TEST_F(BuildErrors, FieldReadButNeverWrittenNamesModuleAndField) {
   camera.register_inserter<PointsInserter>();
-  cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z"}).register_processor(thermal_filter());
-  EXPECT_EQ(build_error(), "module 'range_filter' reads field 'temperature', which no module writes");
+  cloud.add_devices(camera)
+      .register_aggregator<Mean>({"x", "y", "z"})
+      .register_processor(thermal_filter());
+  EXPECT_EQ(build_error(),
+            "module 'range_filter' reads field 'temperature', which no module writes");
 }
 
 TEST_F(BuildErrors, TypeMismatchBetweenWriterAndReader) {
   camera.register_inserter<PointsInserter>();
-  cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z"}).register_processor(test::ReadsDouble{});
+  cloud.add_devices(camera)
+      .register_aggregator<Mean>({"x", "y", "z"})
+      .register_processor(test::ReadsDouble{});
   EXPECT_EQ(build_error(),
-            "type mismatch on field 'x': module 'reads_double' reads it as f64 but it holds f32 (the output of mean)");
+            "type mismatch on field 'x': module 'reads_double' reads it as f64 but it holds f32 "
+            "(the output of mean)");
 }
 
 TEST_F(BuildErrors, TypeMismatchBetweenTwoWriters) {
   camera.register_inserter<PointsInserter>();
   laser.register_inserter<test::DoublePoints>();
   cloud.add_devices(camera, laser).register_aggregator<Mean>({"x", "y", "z"});
-  EXPECT_EQ(build_error(), "type mismatch on field 'x': 'camera/points' writes f32 but 'laser/double_points' writes f64");
+  EXPECT_EQ(build_error(),
+            "type mismatch on field 'x': 'camera/points' writes f32 but 'laser/double_points' "
+            "writes f64");
 }
 
 TEST_F(BuildErrors, FieldWrittenByTwoInsertersWithoutAggregator) {
   camera.register_inserter<PointsInserter>();
   laser.register_inserter<PointsInserter>();
   cloud.add_devices(camera, laser);
-  EXPECT_EQ(build_error(), "field 'x' is written by 'camera/points' and 'laser/points' but no aggregator governs it");
+  EXPECT_EQ(
+      build_error(),
+      "field 'x' is written by 'camera/points' and 'laser/points' but no aggregator governs it");
 }
 
 TEST_F(BuildErrors, FieldWrittenByTwoProcessors) {
@@ -67,7 +80,9 @@ TEST_F(BuildErrors, FieldWrittenByTwoProcessors) {
       .register_aggregator<Mean>({"x", "y", "z"})
       .register_processor(RangeFilter{.field = "x", .mask = "m"})
       .register_processor(RangeFilter{.field = "y", .mask = "m"});
-  EXPECT_EQ(build_error(), "field 'm' is written by 'range_filter' and 'range_filter' but no aggregator governs it");
+  EXPECT_EQ(
+      build_error(),
+      "field 'm' is written by 'range_filter' and 'range_filter' but no aggregator governs it");
 }
 
 TEST_F(BuildErrors, DependencyCycleNamesTheModulesAndFields) {
@@ -98,12 +113,15 @@ TEST_F(BuildErrors, AggregatorThatCannotTakeTheWritersType) {
 TEST_F(BuildErrors, AggregatorOverAFieldNobodyWrites) {
   camera.register_inserter<PointsInserter>();
   cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z", "temperature"});
-  EXPECT_EQ(build_error(), "aggregator 'mean' governs field 'temperature', which no inserter writes");
+  EXPECT_EQ(build_error(),
+            "aggregator 'mean' governs field 'temperature', which no inserter writes");
 }
 
 TEST_F(BuildErrors, TwoAggregatorsOnOneField) {
   camera.register_inserter<PointsInserter>();
-  cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z"}).register_aggregator<Max>({"z"});
+  cloud.add_devices(camera)
+      .register_aggregator<Mean>({"x", "y", "z"})
+      .register_aggregator<Max>({"z"});
   EXPECT_EQ(build_error(), "field 'z' is governed by two aggregators: 'mean' and 'max'");
 }
 
@@ -111,14 +129,18 @@ TEST_F(BuildErrors, InserterReadingAFrameFieldTheDeviceLacks) {
   Device thermal("thermal", {{"x", FieldType::f32}, {"y", FieldType::f32}});
   thermal.register_inserter<PointsInserter>();
   cloud.add_devices(thermal);
-  EXPECT_EQ(build_error(), "inserter 'thermal/points' reads frame field 'z' but device 'thermal' provides only: x, y");
+  EXPECT_EQ(
+      build_error(),
+      "inserter 'thermal/points' reads frame field 'z' but device 'thermal' provides only: x, y");
 }
 
 TEST_F(BuildErrors, InserterReadingAFrameFieldOfAnotherType) {
   Device odd("odd", {{"x", FieldType::f32}, {"y", FieldType::f64}, {"z", FieldType::f32}});
   odd.register_inserter<PointsInserter>();
   cloud.add_devices(odd);
-  EXPECT_EQ(build_error(), "inserter 'odd/points' reads frame field 'y' as f32 but device 'odd' provides it as f64");
+  EXPECT_EQ(
+      build_error(),
+      "inserter 'odd/points' reads frame field 'y' as f32 but device 'odd' provides it as f64");
 }
 
 TEST_F(BuildErrors, BindingToASlotTheContractLacks) {
@@ -129,7 +151,9 @@ TEST_F(BuildErrors, BindingToASlotTheContractLacks) {
     cloud.register_processor(Misbound{});
     FAIL() << "registration accepted a binding to an unknown slot";
   } catch (const BuildError& e) {
-    EXPECT_STREQ(e.what(), "module 'range_filter': binding names no slot 'valu' (its contract has: value, mask)");
+    EXPECT_STREQ(
+        e.what(),
+        "module 'range_filter': binding names no slot 'valu' (its contract has: value, mask)");
   }
 }
 
@@ -142,7 +166,8 @@ TEST_F(BuildErrors, DeviceWithoutInserterAndDuplicateDeviceNames) {
   a.register_inserter<PointsInserter>();
   b.register_inserter<PointsInserter>();
   twice.add_devices(a, b).register_aggregator<Mean>({"x", "y", "z"});
-  EXPECT_THAT([&] { twice.build_pipeline(); }, ::testing::ThrowsMessage<BuildError>(HasSubstr("two devices are named 'cam'")));
+  EXPECT_THAT([&] { twice.build_pipeline(); },
+              ::testing::ThrowsMessage<BuildError>(HasSubstr("two devices are named 'cam'")));
 }
 
 TEST_F(BuildErrors, AValidPipelineBuildsAndSingleWritersGetAnImplicitLatest) {

@@ -18,7 +18,8 @@ test::XyzFrame plane(int side, float resolution_m) {
   test::XyzFrame f;
   for (int i = 0; i < side; ++i) {
     for (int j = 0; j < side; ++j) {
-      f.add((static_cast<float>(i) + 0.5f) * resolution_m, (static_cast<float>(j) + 0.5f) * resolution_m, 0.001f);
+      f.add((static_cast<float>(i) + 0.5f) * resolution_m,
+            (static_cast<float>(j) + 0.5f) * resolution_m, 0.001f);
     }
   }
   return f;
@@ -27,7 +28,8 @@ test::XyzFrame plane(int side, float resolution_m) {
 struct App {
   Device camera{"camera", xyz_fields()};
   SensorCloud cloud;
-  App(int n, double r, PipelineOptions options) : cloud(GridConfig{n, r, Origin::center()}, options) {
+  App(int n, double r, PipelineOptions options)
+      : cloud(GridConfig{n, r, Origin::center()}, options) {
     camera.register_inserter<PointsInserter>();
     cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z"});
     cloud.build_pipeline();
@@ -42,7 +44,8 @@ TEST(ModelMemory, DoesNotGrowWithTheCubeOfTheGrid) {
   const double ratio = static_cast<double>(large.cloud.pipeline().model_bytes()) /
                        static_cast<double>(small.cloud.pipeline().model_bytes());
   EXPECT_LT(ratio, 1.5);
-  EXPECT_LT(large.cloud.pipeline().model_bytes(), std::size_t{64} << 20);  // 4096^3 dense f32 x 3 would be 768 GiB
+  EXPECT_LT(large.cloud.pipeline().model_bytes(),
+            std::size_t{64} << 20);  // 4096^3 dense f32 x 3 would be 768 GiB
 
   test::XyzFrame f = plane(100, 0.01f);
   large.camera.submit(f.frame());
@@ -86,8 +89,9 @@ TEST(ModelMemory, FrameBlocksAreReturnedWhenTheSceneMoves) {
   for (int cycle = 0; cycle < 20; ++cycle) {
     test::XyzFrame f;  // a 100 x 100 plane at a new height each cycle
     for (int i = 0; i < 100; ++i) {
-      for (int j = 0; j < 100; ++j) f.add(static_cast<float>(i) * 0.01f + 0.005f, static_cast<float>(j) * 0.01f + 0.005f,
-                                          static_cast<float>(cycle) * 0.05f);
+      for (int j = 0; j < 100; ++j)
+        f.add(static_cast<float>(i) * 0.01f + 0.005f, static_cast<float>(j) * 0.01f + 0.005f,
+              static_cast<float>(cycle) * 0.05f);
     }
     app.camera.submit(f.frame(static_cast<std::uint64_t>(cycle)));
     app.cloud.execute_pipeline();
@@ -98,7 +102,9 @@ TEST(ModelMemory, FrameBlocksAreReturnedWhenTheSceneMoves) {
 TEST(Pipeline, DescribeListsStagesInOrderFieldsAndMemory) {
   App app(256, 0.025, {});
   const std::string d = app.cloud.pipeline().describe();
-  EXPECT_NE(d.find("1. insert  camera/points  reads frame.x, frame.y, frame.z  writes x, y, z"), std::string::npos) << d;
+  EXPECT_NE(d.find("1. insert  camera/points  reads frame.x, frame.y, frame.z  writes x, y, z"),
+            std::string::npos)
+      << d;
   EXPECT_NE(d.find("2. aggregate  mean(x,y,z)  writes x, y, z"), std::string::npos) << d;
   EXPECT_NE(d.find("x  f32  frame  written by camera/points through mean"), std::string::npos) << d;
   EXPECT_NE(d.find("MiB reserved"), std::string::npos) << d;
@@ -132,7 +138,9 @@ TEST(Pipeline, PersistentFieldsKeepTheirBlocksAndFrameFieldsReadAsUnsetNextCycle
   Device camera("camera", xyz_fields());
   camera.register_inserter<PointsInserter>().register_inserter(HitsInserter{});
   SensorCloud cloud(64, 0.05, Origin::center());
-  cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z"}).register_aggregator<LogOddsOccupancy>({"occupancy"});
+  cloud.add_devices(camera)
+      .register_aggregator<Mean>({"x", "y", "z"})
+      .register_aggregator<LogOddsOccupancy>({"occupancy"});
   cloud.build_pipeline();
   test::XyzFrame a, b;
   a.add(0.1f, 0.1f, 0.1f);
@@ -144,8 +152,9 @@ TEST(Pipeline, PersistentFieldsKeepTheirBlocksAndFrameFieldsReadAsUnsetNextCycle
   EXPECT_FLOAT_EQ(*cloud.pipeline().value<float>("x", va), 0.1f);
   camera.submit(b.frame(1));
   cloud.execute_pipeline();
-  EXPECT_TRUE(std::isnan(*cloud.pipeline().value<float>("x", va)));               // frame: unset
-  EXPECT_FLOAT_EQ(*cloud.pipeline().value<float>("occupancy", va), log_odds(0.7));  // persistent: kept
+  EXPECT_TRUE(std::isnan(*cloud.pipeline().value<float>("x", va)));  // frame: unset
+  EXPECT_FLOAT_EQ(*cloud.pipeline().value<float>("occupancy", va),
+                  log_odds(0.7));  // persistent: kept
 }
 
 }  // namespace

@@ -24,7 +24,8 @@ std::atomic<bool> g_counting{false};
 std::atomic<long> g_allocations{0};
 
 void count() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_counting.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
 }
 
 }  // namespace
@@ -65,21 +66,41 @@ void* operator new(std::size_t n) {
   if (void* p = __libc_malloc(n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
-void* operator new[](std::size_t n) { return operator new(n); }
+void* operator new[](std::size_t n) {
+  return operator new(n);
+}
 void* operator new(std::size_t n, std::align_val_t a) {
   count();
   if (void* p = __libc_memalign(static_cast<std::size_t>(a), n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void operator delete(void* p) noexcept { __libc_free(p); }
-void operator delete[](void* p) noexcept { __libc_free(p); }
-void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+void* operator new[](std::size_t n, std::align_val_t a) {
+  return operator new(n, a);
+}
+void operator delete(void* p) noexcept {
+  __libc_free(p);
+}
+void operator delete[](void* p) noexcept {
+  __libc_free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  __libc_free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  __libc_free(p);
+}
+void operator delete(void* p, std::align_val_t) noexcept {
+  __libc_free(p);
+}
+void operator delete[](void* p, std::align_val_t) noexcept {
+  __libc_free(p);
+}
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
+  __libc_free(p);
+}
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
+  __libc_free(p);
+}
 
 namespace sc {
 namespace {
@@ -89,7 +110,8 @@ test::XyzFrame make_cloud(unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1.5f, 1.5f);
   test::XyzFrame f;
-  for (int i = 0; i < 20000; ++i) f.add(u(rng), u(rng), 0.3f * std::sin(3.0f * static_cast<float>(i)));
+  for (int i = 0; i < 20000; ++i)
+    f.add(u(rng), u(rng), 0.3f * std::sin(3.0f * static_cast<float>(i)));
   for (int i = 0; i < 200; ++i) f.add(std::nanf(""), 0.0f, 0.0f);
   for (int i = 0; i < 200; ++i) f.add(INFINITY, 0.0f, 0.0f);
   for (int i = 0; i < 200; ++i) f.add(50.0f, 0.0f, 0.0f);
@@ -111,7 +133,8 @@ TEST_P(NoAllocation, HundredCyclesAfterWarmUpAllocateNothing) {
       .register_aggregator<LogOddsOccupancy>({"occupancy"})
       .register_processor(RangeFilter{.field = "z", .lo = 0.0f, .hi = 1.0f, .mask = "upper"})
       .register_processor(test::Scale{.in = "x", .out = "x2"})
-      .register_processor(Export{.mask = "upper", .fields = {"x", "y", "z", "occupancy"}, .out = &out});
+      .register_processor(
+          Export{.mask = "upper", .fields = {"x", "y", "z", "occupancy"}, .out = &out});
   cloud.build_pipeline();
   const PointFrame fa = a.frame(), fb = b.frame();
 

@@ -25,7 +25,9 @@ namespace sc::cli {
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) { g_stop.store(true); }
+extern "C" void on_signal(int) {
+  g_stop.store(true);
+}
 
 }  // namespace
 
@@ -36,10 +38,16 @@ Command add_demo(CLI::App& app) {
     int threads = 1;
   };
   auto o = std::make_shared<Options>();
-  CLI::App* sub = app.add_subcommand("demo", "Run the simulated robot cell until Ctrl-C (or --duration)");
-  sub->add_option("--duration", o->duration_s, "seconds to run; 0 runs until Ctrl-C")->capture_default_str();
-  sub->add_option("--rate", o->rate_hz, "cycles per second")->capture_default_str()->check(CLI::PositiveNumber);
-  sub->add_option("--threads", o->threads, "worker threads")->capture_default_str()->check(CLI::Range(1, 256));
+  CLI::App* sub =
+      app.add_subcommand("demo", "Run the simulated robot cell until Ctrl-C (or --duration)");
+  sub->add_option("--duration", o->duration_s, "seconds to run; 0 runs until Ctrl-C")
+      ->capture_default_str();
+  sub->add_option("--rate", o->rate_hz, "cycles per second")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--threads", o->threads, "worker threads")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
   sub->footer("Example:\n  sensorclouds demo --duration 10");
 
   return [o] {
@@ -49,8 +57,9 @@ Command add_demo(CLI::App& app) {
     const std::vector<FrameColumn> columns = {{"x", FieldType::f32, camera_cloud.x.data()},
                                               {"y", FieldType::f32, camera_cloud.y.data()},
                                               {"z", FieldType::f32, camera_cloud.z.data()}};
-    SensorCloud cloud(256, 0.025, Origin::center(),
-                      PipelineOptions{.block_capacity = 32768, .active_capacity = 262144, .threads = o->threads});
+    SensorCloud cloud(
+        256, 0.025, Origin::center(),
+        PipelineOptions{.block_capacity = 32768, .active_capacity = 262144, .threads = o->threads});
     Device camera("rgbd", xyz_fields(), camera_cloud.T_world_sensor);
     camera.register_inserter<PointsInserter>();
     ExportBuffer band(65536);
@@ -70,12 +79,14 @@ Command add_demo(CLI::App& app) {
     while (!g_stop.load()) {
       const auto now = std::chrono::steady_clock::now();
       if (o->duration_s > 0 && now - start >= std::chrono::duration<double>(o->duration_s)) break;
-      camera.submit({std::chrono::duration<double>(now - start).count(), seq++, camera_cloud.size(), columns});
+      camera.submit({std::chrono::duration<double>(now - start).count(), seq++, camera_cloud.size(),
+                     columns});
       cloud.execute_pipeline();
       if (now - last_print >= std::chrono::seconds(1)) {
         const double hz = static_cast<double>(cloud.pipeline().cycles() - cycles_at_print) /
                           std::chrono::duration<double>(now - last_print).count();
-        const std::string line = status_line(cloud.pipeline(), hz, fmt::format("band {} voxels", band.size()));
+        const std::string line =
+            status_line(cloud.pipeline(), hz, fmt::format("band {} voxels", band.size()));
         if (tty) {
           fmt::print("\r{}\x1b[K", line);
         } else {
@@ -88,7 +99,8 @@ Command add_demo(CLI::App& app) {
       next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
       std::this_thread::sleep_until(next);
     }
-    const std::string line = status_line(cloud.pipeline(), 0.0, fmt::format("band {} voxels", band.size()));
+    const std::string line =
+        status_line(cloud.pipeline(), 0.0, fmt::format("band {} voxels", band.size()));
     fmt::print("{}{}\n", tty ? "\r" : "", line);
     return kOk;
   };

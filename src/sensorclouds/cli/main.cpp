@@ -9,11 +9,13 @@
 #include "sensorclouds/io/pcd.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"SensorClouds: fuse robot sensor data into one voxel model in real time", "sensorclouds"};
+  CLI::App app{"SensorClouds: fuse robot sensor data into one voxel model in real time",
+               "sensorclouds"};
   app.footer(
       "Examples:\n"
       "  sensorclouds demo --duration 10\n"
-      "  sensorclouds voxelize scan.pcd --resolution 0.01 --voxels 512 --origin center --out scan_1cm.pcd\n"
+      "  sensorclouds voxelize scan.pcd --resolution 0.01 --voxels 512 --origin center --out "
+      "scan_1cm.pcd\n"
       "Run 'sensorclouds COMMAND --help' for a command's options.");
   app.require_subcommand(1);
   std::map<CLI::App*, sc::cli::Command> commands;

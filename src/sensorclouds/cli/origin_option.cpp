@@ -17,9 +17,10 @@ Origin parse_origin(const std::string& text) {
     const std::string_view part = rest.substr(0, comma);
     double v = 0.0;
     const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
-    if (ec != std::errc() || end != part.data() + part.size() || part.empty() || !std::isfinite(v) ||
-        (a < 2) != (comma != std::string_view::npos)) {
-      throw std::invalid_argument("--origin: expected center, corner or x,y,z in metres, got '" + text + "'");
+    if (ec != std::errc() || end != part.data() + part.size() || part.empty() ||
+        !std::isfinite(v) || (a < 2) != (comma != std::string_view::npos)) {
+      throw std::invalid_argument("--origin: expected center, corner or x,y,z in metres, got '" +
+                                  text + "'");
     }
     p[a] = v;
     rest = comma == std::string_view::npos ? std::string_view{} : rest.substr(comma + 1);

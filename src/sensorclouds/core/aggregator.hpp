@@ -36,7 +36,9 @@ struct shared_of {
   using type = NoShared;
 };
 template <class A>
-  requires requires { typename A::Shared; }
+requires requires {
+  typename A::Shared;
+}
 struct shared_of<A> {
   using type = typename A::Shared;
 };
@@ -44,13 +46,17 @@ template <class A>
 using shared_t = typename shared_of<A>::type;
 
 template <class A, class T>
-concept AggregatorFor =
-    FieldValue<T> && A::template accepts<T> && FieldValue<typename A::template Output<T>> &&
-    requires(const A& a, typename A::template State<T>& s, const T& v,
-             typename A::template Output<T>& out, float w, shared_t<A>& sh) {
-      a.accumulate(s, v, w);
-      requires requires { a.finalize(s, out); } || requires { a.finalize(s, sh, out); };
-    };
+concept AggregatorFor = FieldValue<T> &&
+    A::template accepts<T>&& FieldValue<typename A::template Output<T>>&& requires(
+        const A& a, typename A::template State<T>& s, const T& v,
+        typename A::template Output<T>& out, float w, shared_t<A>& sh) {
+  a.accumulate(s, v, w);
+  requires requires {
+    a.finalize(s, out);
+  } || requires {
+    a.finalize(s, sh, out);
+  };
+};
 
 template <class A>
 constexpr bool aggregator_is_persistent() {
@@ -106,7 +112,7 @@ class AggregatorNode {
 };
 
 template <class A, class T, std::size_t K>
-  requires AggregatorFor<A, T>
+requires AggregatorFor<A, T>
 class AggregatorGroup final : public AggregatorNode {
   using State = typename A::template State<T>;
   using Shared = shared_t<A>;
@@ -127,8 +133,8 @@ class AggregatorGroup final : public AggregatorNode {
     return {std::move(name), sizeof(Cell), alignof(Cell), Lifetime::frame, bytes_of(Cell{})};
   }
   ColumnSpec output_column(std::string name) const override {
-    return {std::move(name), sizeof(Out), alignof(Out), kFrameOutput ? Lifetime::frame : Lifetime::persistent,
-            bytes_of(initial_)};
+    return {std::move(name), sizeof(Out), alignof(Out),
+            kFrameOutput ? Lifetime::frame : Lifetime::persistent, bytes_of(initial_)};
   }
 
   // Every inserter feeding this node writes all K fields (the build groups fields so).
@@ -157,7 +163,8 @@ class AggregatorGroup final : public AggregatorNode {
             out = reinterpret_cast<Out*>(store.frame_column(output_columns_[j])) + id;
             *out = initial_;  // a frame field is set on every active voxel
           } else {
-            out = reinterpret_cast<Out*>(store.element(output_columns_[j], static_cast<std::uint32_t>(id)));
+            out = reinterpret_cast<Out*>(
+                store.element(output_columns_[j], static_cast<std::uint32_t>(id)));
           }
           if constexpr (requires { a_.finalize(c.s[j], c.shared, *out); }) {
             a_.finalize(c.s[j], c.shared, *out);
@@ -177,15 +184,20 @@ class AggregatorGroup final : public AggregatorNode {
 
 /// Instantiates the node for a runtime value type and width; null when A does not take T.
 template <class A>
-std::unique_ptr<AggregatorNode> make_aggregator_node(const A& a, FieldType type, std::size_t width) {
+std::unique_ptr<AggregatorNode> make_aggregator_node(const A& a, FieldType type,
+                                                     std::size_t width) {
   return visit_field_type(type, [&](auto tag) -> std::unique_ptr<AggregatorNode> {
     using T = decltype(tag);
     if constexpr (AggregatorFor<A, T>) {
       switch (width) {
-        case 1: return std::make_unique<AggregatorGroup<A, T, 1>>(a);
-        case 2: return std::make_unique<AggregatorGroup<A, T, 2>>(a);
-        case 3: return std::make_unique<AggregatorGroup<A, T, 3>>(a);
-        default: return nullptr;
+        case 1:
+          return std::make_unique<AggregatorGroup<A, T, 1>>(a);
+        case 2:
+          return std::make_unique<AggregatorGroup<A, T, 2>>(a);
+        case 3:
+          return std::make_unique<AggregatorGroup<A, T, 3>>(a);
+        default:
+          return nullptr;
       }
     } else {
       return nullptr;

@@ -27,12 +27,15 @@ struct BoundSlot {
 template <class C>
 std::vector<BoundSlot> bind_slots(std::string_view module, const Bindings& bindings) {
   std::vector<BoundSlot> out;
-  for (const SlotInfo& s : C::slots) out.push_back({std::string(s.name), std::string(s.name), s.type, s.role});
+  for (const SlotInfo& s : C::slots)
+    out.push_back({std::string(s.name), std::string(s.name), s.type, s.role});
   for (const auto& [slot, field] : bindings) {
     bool found = false;
     for (BoundSlot& b : out) {
       if (b.slot == slot) {
-        if (field.empty()) throw BuildError("module '" + std::string(module) + "': slot '" + slot + "' is bound to an empty field name");
+        if (field.empty())
+          throw BuildError("module '" + std::string(module) + "': slot '" + slot +
+                           "' is bound to an empty field name");
         b.field = field;
         found = true;
       }

@@ -10,10 +10,13 @@ namespace {
 
 constexpr std::size_t kCacheLine = 64;
 
-std::size_t round_up(std::size_t v, std::size_t a) { return (v + a - 1) / a * a; }
+std::size_t round_up(std::size_t v, std::size_t a) {
+  return (v + a - 1) / a * a;
+}
 
 void fill(std::byte* base, const ColumnSpec& c, std::size_t count) {
-  for (std::size_t i = 0; i < count; ++i) std::memcpy(base + i * c.element_bytes, c.reset_value.data(), c.element_bytes);
+  for (std::size_t i = 0; i < count; ++i)
+    std::memcpy(base + i * c.element_bytes, c.reset_value.data(), c.element_bytes);
 }
 
 }  // namespace
@@ -23,15 +26,18 @@ void BlockStore::AlignedDelete::operator()(std::byte* p) const {
 }
 
 BlockStore::Buffer BlockStore::allocate(std::size_t bytes) {
-  return Buffer(static_cast<std::byte*>(::operator new[](std::max<std::size_t>(bytes, 1), std::align_val_t{kCacheLine})));
+  return Buffer(static_cast<std::byte*>(
+      ::operator new[](std::max<std::size_t>(bytes, 1), std::align_val_t{kCacheLine})));
 }
 
-BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns, const StoreCapacity& capacity)
+BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
+                       const StoreCapacity& capacity)
     : columns_(std::move(columns)), capacity_(capacity) {
   if (capacity_.blocks == 0 || capacity_.active_voxels == 0) {
     throw std::invalid_argument("block store: capacities must be at least one block and one voxel");
   }
-  if (capacity_.blocks >= (std::size_t{1} << 26) || capacity_.active_voxels >= (std::size_t{1} << 31)) {
+  if (capacity_.blocks >= (std::size_t{1} << 26) ||
+      capacity_.active_voxels >= (std::size_t{1} << 31)) {
     throw std::invalid_argument("block store: capacity beyond 2^26 blocks or 2^31 active voxels");
   }
   const std::size_t blocks = capacity_.blocks, active = capacity_.active_voxels;
@@ -44,7 +50,8 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns, const 
   for (std::size_t c = 0; c < columns_.size(); ++c) {
     const ColumnSpec& spec = columns_[c];
     if (spec.reset_value.size() != spec.element_bytes || spec.element_bytes == 0) {
-      throw std::invalid_argument("block store: column '" + spec.name + "' has a reset value of the wrong size");
+      throw std::invalid_argument("block store: column '" + spec.name +
+                                  "' has a reset value of the wrong size");
     }
     if (spec.lifetime == Lifetime::persistent) {
       has_persistent_ = true;
@@ -70,7 +77,8 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns, const 
     }
   }
 
-  const std::uint32_t blocks_per_axis = static_cast<std::uint32_t>(grid.n() + kEdge - 1) >> kEdgeBits;
+  const std::uint32_t blocks_per_axis =
+      static_cast<std::uint32_t>(grid.n() + kEdge - 1) >> kEdgeBits;
   super_dim_ = (blocks_per_axis + (1u << kSuperBits) - 1) >> kSuperBits;
   const std::size_t supers = std::size_t{super_dim_} * super_dim_ * super_dim_;
   // Superblock tables are 16 KiB each: bound them by the blocks they could hold at 1/64 fill.
@@ -79,7 +87,8 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns, const 
   super_blocks_.assign(super_capacity << (3 * kSuperBits), kNone);
   super_live_.assign(super_capacity, 0);
   super_free_.resize(super_capacity);
-  for (std::size_t i = 0; i < super_capacity; ++i) super_free_[i] = static_cast<std::uint32_t>(super_capacity - 1 - i);
+  for (std::size_t i = 0; i < super_capacity; ++i)
+    super_free_[i] = static_cast<std::uint32_t>(super_capacity - 1 - i);
   super_free_count_ = super_capacity;
 
   free_.resize(blocks);
@@ -94,10 +103,11 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns, const 
   active_slot_ = std::make_unique<std::uint32_t[]>(active);
   touched_ = std::make_unique<std::uint32_t[]>(blocks);
 
-  reserved_bytes_ = blocks * (block_bytes_ + kVoxels * sizeof(std::uint32_t) + sizeof(Mask) + 3 * sizeof(std::uint32_t) +
-                              5 * sizeof(std::uint32_t)) +
-                    frame_bytes + active * sizeof(std::uint32_t) + super_of_.size() * sizeof(std::uint32_t) +
-                    super_blocks_.size() * sizeof(std::uint32_t) + super_capacity * 2 * sizeof(std::uint32_t);
+  reserved_bytes_ =
+      blocks * (block_bytes_ + kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +
+                3 * sizeof(std::uint32_t) + 5 * sizeof(std::uint32_t)) +
+      frame_bytes + active * sizeof(std::uint32_t) + super_of_.size() * sizeof(std::uint32_t) +
+      super_blocks_.size() * sizeof(std::uint32_t) + super_capacity * 2 * sizeof(std::uint32_t);
 }
 
 std::uint32_t BlockStore::find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {

@@ -42,7 +42,7 @@ struct ColumnSpec {
 };
 
 struct StoreCapacity {
-  std::size_t blocks = 8192;          // blocks of 4^3 voxels in the pool
+  std::size_t blocks = 8192;           // blocks of 4^3 voxels in the pool
   std::size_t active_voxels = 131072;  // voxels one cycle may touch
 };
 
@@ -98,7 +98,8 @@ class BlockStore {
   std::uint32_t find_or_allocate(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
     const std::uint32_t s = super_of_[super_index(bx, by, bz)];
     if (s != kNone) {
-      const std::uint32_t b = super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
+      const std::uint32_t b =
+          super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
       if (b != kNone) return b;
     }
     return allocate_block(bx, by, bz);
@@ -164,7 +165,9 @@ class BlockStore {
   }
   std::size_t active_count() const { return active_count_; }
   /// Slot (block, local) of each active voxel, in the order they were first touched.
-  std::span<const std::uint32_t> active_slots() const { return {active_slot_.get(), active_count_}; }
+  std::span<const std::uint32_t> active_slots() const {
+    return {active_slot_.get(), active_count_};
+  }
   std::span<const std::uint32_t> touched_blocks() const { return {touched_.get(), touched_count_}; }
   Mask active_mask(std::uint32_t block) const { return active_mask_[block]; }
   VoxelIndex voxel_of_slot(std::uint32_t slot) const {

@@ -80,7 +80,8 @@ template <class C>
 constexpr bool contract_is_well_formed() {
   for (std::size_t i = 0; i < C::size; ++i) {
     for (std::size_t j = i + 1; j < C::size; ++j) {
-      if (C::slots[i].role == C::slots[j].role && C::slots[i].name == C::slots[j].name) return false;
+      if (C::slots[i].role == C::slots[j].role && C::slots[i].name == C::slots[j].name)
+        return false;
     }
   }
   return true;

@@ -4,7 +4,8 @@
 
 namespace sc {
 
-Device::Device(std::string name, std::vector<FieldDecl> fields, const Eigen::Isometry3d& T_world_sensor)
+Device::Device(std::string name, std::vector<FieldDecl> fields,
+               const Eigen::Isometry3d& T_world_sensor)
     : name_(std::move(name)), fields_(std::move(fields)), T_world_sensor_(T_world_sensor) {
   if (name_.empty()) throw BuildError("device: a device needs a name");
   for (std::size_t i = 0; i < fields_.size(); ++i) {

@@ -27,9 +27,10 @@ class Executor {
       return;
     }
     arena_->execute([&] {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
-                        [&](const tbb::blocked_range<std::size_t>& r) { f(r.begin(), r.end()); },
-                        tbb::simple_partitioner{});
+      tbb::parallel_for(
+          tbb::blocked_range<std::size_t>(0, n, grain),
+          [&](const tbb::blocked_range<std::size_t>& r) { f(r.begin(), r.end()); },
+          tbb::simple_partitioner{});
     });
   }
 

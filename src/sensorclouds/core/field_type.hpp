@@ -43,26 +43,40 @@ constexpr FieldType field_type_of() {
 
 constexpr std::size_t size_of(FieldType t) {
   switch (t) {
-    case FieldType::f32: return 4;
-    case FieldType::f64: return 8;
-    case FieldType::i32: return 4;
-    case FieldType::u8: return 1;
-    case FieldType::u16: return 2;
-    case FieldType::u32: return 4;
-    case FieldType::vec3f: return 12;
+    case FieldType::f32:
+      return 4;
+    case FieldType::f64:
+      return 8;
+    case FieldType::i32:
+      return 4;
+    case FieldType::u8:
+      return 1;
+    case FieldType::u16:
+      return 2;
+    case FieldType::u32:
+      return 4;
+    case FieldType::vec3f:
+      return 12;
   }
   return 0;
 }
 
 constexpr std::string_view name_of(FieldType t) {
   switch (t) {
-    case FieldType::f32: return "f32";
-    case FieldType::f64: return "f64";
-    case FieldType::i32: return "i32";
-    case FieldType::u8: return "u8";
-    case FieldType::u16: return "u16";
-    case FieldType::u32: return "u32";
-    case FieldType::vec3f: return "vec3f";
+    case FieldType::f32:
+      return "f32";
+    case FieldType::f64:
+      return "f64";
+    case FieldType::i32:
+      return "i32";
+    case FieldType::u8:
+      return "u8";
+    case FieldType::u16:
+      return "u16";
+    case FieldType::u32:
+      return "u32";
+    case FieldType::vec3f:
+      return "vec3f";
   }
   return "?";
 }
@@ -71,13 +85,20 @@ constexpr std::string_view name_of(FieldType t) {
 template <class F>
 decltype(auto) visit_field_type(FieldType t, F&& f) {
   switch (t) {
-    case FieldType::f32: return f(float{});
-    case FieldType::f64: return f(double{});
-    case FieldType::i32: return f(std::int32_t{});
-    case FieldType::u8: return f(std::uint8_t{});
-    case FieldType::u16: return f(std::uint16_t{});
-    case FieldType::u32: return f(std::uint32_t{});
-    case FieldType::vec3f: return f(Vec3f{});
+    case FieldType::f32:
+      return f(float{});
+    case FieldType::f64:
+      return f(double{});
+    case FieldType::i32:
+      return f(std::int32_t{});
+    case FieldType::u8:
+      return f(std::uint8_t{});
+    case FieldType::u16:
+      return f(std::uint16_t{});
+    case FieldType::u32:
+      return f(std::uint32_t{});
+    case FieldType::vec3f:
+      return f(Vec3f{});
   }
   return f(float{});
 }

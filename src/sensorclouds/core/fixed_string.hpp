@@ -10,7 +10,9 @@ namespace sc {
 template <std::size_t N>
 struct FixedString {
   char chars[N]{};
-  constexpr FixedString(const char (&s)[N]) { std::copy_n(s, N, chars); }  // NOLINT: implicit by design
+  constexpr FixedString(const char (&s)[N]) {
+    std::copy_n(s, N, chars);
+  }  // NOLINT: implicit by design
   constexpr std::string_view view() const { return {chars, N - 1}; }
   template <std::size_t M>
   constexpr bool operator==(const FixedString<M>& other) const {

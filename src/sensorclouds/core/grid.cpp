@@ -9,9 +9,12 @@ namespace {
 
 Eigen::Vector3d min_corner_of(const GridConfig& c) {
   switch (c.origin.kind) {
-    case Origin::Kind::center: return Eigen::Vector3d::Constant(-0.5 * c.voxels_per_axis * c.resolution_m);
-    case Origin::Kind::corner: return Eigen::Vector3d::Zero();
-    case Origin::Kind::point: return c.origin.min_corner_m;
+    case Origin::Kind::center:
+      return Eigen::Vector3d::Constant(-0.5 * c.voxels_per_axis * c.resolution_m);
+    case Origin::Kind::corner:
+      return Eigen::Vector3d::Zero();
+    case Origin::Kind::point:
+      return c.origin.min_corner_m;
   }
   return Eigen::Vector3d::Zero();
 }

@@ -22,8 +22,8 @@ struct Origin {
 };
 
 struct GridConfig {
-  int voxels_per_axis = 256;     // n, from 8 to 4096
-  double resolution_m = 0.025;   // voxel edge
+  int voxels_per_axis = 256;    // n, from 8 to 4096
+  double resolution_m = 0.025;  // voxel edge
   Origin origin = Origin::center();
 };
 
@@ -47,14 +47,16 @@ class Grid {
   int n() const { return n_; }
   double resolution_m() const { return resolution_m_; }
   const Eigen::Vector3d& min_corner_m() const { return min_corner_m_; }
-  Eigen::Vector3d max_corner_m() const { return min_corner_m_ + Eigen::Vector3d::Constant(n_ * resolution_m_); }
+  Eigen::Vector3d max_corner_m() const {
+    return min_corner_m_ + Eigen::Vector3d::Constant(n_ * resolution_m_);
+  }
   const GridConfig& config() const { return config_; }
 
   /// Parameters of the point -> voxel mapping, for kernels (plain floats, no branches).
   struct Mapping {
     std::array<float, 3> shift{};  // subtracted before scaling (0 when aligned)
     float inv_resolution = 1.0f;
-    std::array<float, 3> lo{};     // accepted scaled range [lo, hi) per axis
+    std::array<float, 3> lo{};  // accepted scaled range [lo, hi) per axis
     std::array<float, 3> hi{};
     std::array<std::int32_t, 3> k0{};  // subtracted after floor
   };
@@ -65,7 +67,8 @@ class Grid {
 
   /// World position of a voxel's centre.
   Eigen::Vector3d center_of(VoxelIndex v) const {
-    return min_corner_m_ + (Eigen::Vector3d(v.x, v.y, v.z) + Eigen::Vector3d::Constant(0.5)) * resolution_m_;
+    return min_corner_m_ +
+           (Eigen::Vector3d(v.x, v.y, v.z) + Eigen::Vector3d::Constant(0.5)) * resolution_m_;
   }
 
   std::string describe() const;

@@ -35,7 +35,8 @@ class InserterNode {
   /// Runs the kernel on points [begin, begin + count) of a frame whose data columns are given
   /// per slot (null for slots that are not data inputs).
   virtual void run(const void* const* data_columns, std::size_t begin, std::size_t count,
-                   Staging& staging, const InsertContext& ctx, const Grid::Mapping& mapping) const = 0;
+                   Staging& staging, const InsertContext& ctx,
+                   const Grid::Mapping& mapping) const = 0;
 
  private:
   std::string module_;
@@ -48,11 +49,16 @@ class PointInserterNode final : public InserterNode {
 
  public:
   explicit PointInserterNode(const I& inserter)
-      : InserterNode(std::string(module_name<I>()), bind_slots<C>(module_name<I>(), bindings_of(inserter))),
+      : InserterNode(std::string(module_name<I>()),
+                     bind_slots<C>(module_name<I>(), bindings_of(inserter))),
         inserter_(inserter) {}
 
   void run(const void* const* data_columns, std::size_t begin, std::size_t count, Staging& staging,
-           const InsertContext& ctx, const Grid::Mapping& mapping) const override {
+           const InsertContext& context, const Grid::Mapping& grid_mapping) const override {
+    // Local copies: the kernel's float stores could otherwise alias them, forcing a reload of
+    // the pose and the grid mapping for every point.
+    const InsertContext ctx = context;
+    const Grid::Mapping mapping = grid_mapping;
     PointInput<C> in;
     PointOutput<C> out;
     for (std::size_t i = 0; i < C::size; ++i) {

@@ -30,18 +30,22 @@ enum class ProcessorScope {
 };
 
 template <class M>
-concept HasContract = requires { typename M::contract; } && contract_is_well_formed<typename M::contract>();
+concept HasContract = requires {
+  typename M::contract;
+}
+&&contract_is_well_formed<typename M::contract>();
 
 template <class I>
-concept PointInserterModule =
-    HasContract<I> && requires(const I& i, const PointInput<typename I::contract>& in,
-                               PointOutput<typename I::contract>& out, const InsertContext& ctx) {
-      i(in, out, ctx);
-    };
+concept PointInserterModule = HasContract<I> &&
+    requires(const I& i, const PointInput<typename I::contract>& in,
+             PointOutput<typename I::contract>& out, const InsertContext& ctx) {
+  i(in, out, ctx);
+};
 
 template <class P>
-concept ProcessorModule = HasContract<P> && requires(P& p, VoxelView<typename P::contract, false>& v,
-                                                     VoxelView<typename P::contract, true>& d) {
+concept ProcessorModule = HasContract<P> &&
+    requires(P& p, VoxelView<typename P::contract, false>& v,
+             VoxelView<typename P::contract, true>& d) {
   p(v);
   p(d);
 };

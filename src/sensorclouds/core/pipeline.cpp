@@ -102,17 +102,19 @@ void resolve_ids(BlockStore& store, Staging& st, std::size_t count, InsertCounts
   constexpr std::int32_t m = BlockStore::kEdge - 1;
   store.make_room(count);
   // Fast path: the active set has room for the whole chunk, so touching needs no checks.
-  if (store.active_count() + count > store.active_capacity()) return resolve_ids_checked(store, st, count, counts);
+  if (store.active_count() + count > store.active_capacity())
+    return resolve_ids_checked(store, st, count, counts);
   // Pass 1: each point's slot (block and voxel in it).
   for (std::size_t k = 0; k < count; ++k) {
     const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
     std::uint32_t slot = BlockStore::kNone;
     if ((x | y | z) >= 0) [[likely]] {
       const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
-                                                      static_cast<std::uint32_t>(y >> e),
-                                                      static_cast<std::uint32_t>(z >> e));
+                                                     static_cast<std::uint32_t>(y >> e),
+                                                     static_cast<std::uint32_t>(z >> e));
       if (b != BlockStore::kNone) [[likely]] {
-        slot = BlockStore::slot_of(b, static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
+        slot = BlockStore::slot_of(
+            b, static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
       } else {
         ++counts.overflow;
       }
@@ -139,12 +141,14 @@ void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, Inse
       counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
       continue;
     }
-    const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e), static_cast<std::uint32_t>(y >> e),
-                                                    static_cast<std::uint32_t>(z >> e));
+    const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
+                                                   static_cast<std::uint32_t>(y >> e),
+                                                   static_cast<std::uint32_t>(z >> e));
     const std::uint32_t id =
         b == BlockStore::kNone
             ? BlockStore::kNone
-            : store.touch(b, static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
+            : store.touch(b,
+                          static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
     counts.overflow += id == BlockStore::kNone;
     st.ids[k] = id;
   }
@@ -166,8 +170,10 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   std::set<std::string> device_names;
   for (std::size_t d = 0; d < im.devices.size(); ++d) {
     const Device& dev = *im.devices[d];
-    if (!device_names.insert(dev.name()).second) throw BuildError("two devices are named " + quoted(dev.name()));
-    if (dev.inserters().empty()) throw BuildError("device " + quoted(dev.name()) + " has no inserter registered");
+    if (!device_names.insert(dev.name()).second)
+      throw BuildError("two devices are named " + quoted(dev.name()));
+    if (dev.inserters().empty())
+      throw BuildError("device " + quoted(dev.name()) + " has no inserter registered");
     for (const auto& node : dev.inserters()) {
       const std::string who = dev.name() + "/" + node->module();
       for (const BoundSlot& s : node->slots()) {
@@ -185,12 +191,16 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
                            " but device " + quoted(dev.name()) + " provides only: " + join(names));
         }
         if (it->type != s.type) {
-          throw BuildError("inserter " + quoted(who) + " reads frame field " + quoted(s.field) + " as " +
-                           std::string(name_of(s.type)) + " but device " + quoted(dev.name()) +
-                           " provides it as " + std::string(name_of(it->type)));
+          throw BuildError("inserter " + quoted(who) + " reads frame field " + quoted(s.field) +
+                           " as " + std::string(name_of(s.type)) + " but device " +
+                           quoted(dev.name()) + " provides it as " +
+                           std::string(name_of(it->type)));
         }
       }
-      im.inserts.push_back({d, node, std::make_unique<Staging>(node->slots().size()), {},
+      im.inserts.push_back({d,
+                            node,
+                            std::make_unique<Staging>(node->slots().size()),
+                            {},
                             std::vector<const void*>(node->slots().size(), nullptr)});
       inserter_stats_.push_back({dev.name(), node->module(), {}, {}});
     }
@@ -207,17 +217,20 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     const auto& st = im.inserts[i];
     for (const BoundSlot& s : st.node->slots()) {
       if (s.role == Role::model_out) {
-        add_writer(s.field, {im.devices[st.device]->name() + "/" + st.node->module(), s.type, false, i});
+        add_writer(s.field,
+                   {im.devices[st.device]->name() + "/" + st.node->module(), s.type, false, i});
       }
     }
   }
   for (std::size_t p = 0; p < im.processors.size(); ++p) {
     for (const BoundSlot& s : im.processors[p]->slots()) {
       if (s.role == Role::data_in) {
-        throw BuildError("processor " + quoted(im.processors[p]->module()) + " declares data input " +
-                         quoted(s.field) + ": processors read only the model");
+        throw BuildError("processor " + quoted(im.processors[p]->module()) +
+                         " declares data input " + quoted(s.field) +
+                         ": processors read only the model");
       }
-      if (s.role == Role::model_out) add_writer(s.field, {im.processors[p]->module(), s.type, true, p});
+      if (s.role == Role::model_out)
+        add_writer(s.field, {im.processors[p]->module(), s.type, true, p});
     }
   }
 
@@ -225,7 +238,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   std::map<std::string, std::size_t> governor;
   for (std::size_t a = 0; a < aggregators.size(); ++a) {
     const AggregatorRegistration& reg = aggregators[a];
-    if (reg.fields.empty()) throw BuildError("aggregator " + quoted(reg.module) + " governs no field");
+    if (reg.fields.empty())
+      throw BuildError("aggregator " + quoted(reg.module) + " governs no field");
     for (const std::string& f : reg.fields) {
       const auto [it, fresh] = governor.emplace(f, a);
       if (!fresh) {
@@ -234,12 +248,14 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
       }
       const auto w = writers.find(f);
       if (w == writers.end()) {
-        throw BuildError("aggregator " + quoted(reg.module) + " governs field " + quoted(f) + ", which no inserter writes");
+        throw BuildError("aggregator " + quoted(reg.module) + " governs field " + quoted(f) +
+                         ", which no inserter writes");
       }
       for (const Writer& wr : w->second) {
         if (wr.is_processor) {
           throw BuildError("aggregator " + quoted(reg.module) + " governs field " + quoted(f) +
-                           ", but processor " + quoted(wr.name) + " writes it (aggregators govern inserter output)");
+                           ", but processor " + quoted(wr.name) +
+                           " writes it (aggregators govern inserter output)");
         }
       }
     }
@@ -250,14 +266,14 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     const std::vector<Writer>& ws = writers[f];
     for (const Writer& w : ws) {
       if (w.type != ws.front().type) {
-        throw BuildError("type mismatch on field " + quoted(f) + ": " + quoted(ws.front().name) + " writes " +
-                         std::string(name_of(ws.front().type)) + " but " + quoted(w.name) + " writes " +
-                         std::string(name_of(w.type)));
+        throw BuildError("type mismatch on field " + quoted(f) + ": " + quoted(ws.front().name) +
+                         " writes " + std::string(name_of(ws.front().type)) + " but " +
+                         quoted(w.name) + " writes " + std::string(name_of(w.type)));
       }
     }
     if (ws.size() > 1 && governor.find(f) == governor.end()) {
-      throw BuildError("field " + quoted(f) + " is written by " + quoted(ws[0].name) + " and " + quoted(ws[1].name) +
-                       " but no aggregator governs it");
+      throw BuildError("field " + quoted(f) + " is written by " + quoted(ws[0].name) + " and " +
+                       quoted(ws[1].name) + " but no aggregator governs it");
     }
   }
 
@@ -280,7 +296,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     std::vector<std::size_t> outs;
     for (const std::string& f : group) {
       outs.push_back(columns.size());
-      add_field(f, node->output_column(f), node->output_type(), implicit ? module + " (implicit)" : module);
+      add_field(f, node->output_column(f), node->output_type(),
+                implicit ? module + " (implicit)" : module);
     }
     node->bind(state, std::move(outs));
     im.aggregators.push_back({label, std::move(group), std::move(node)});
@@ -304,8 +321,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
       }
       auto node = reg.make(t, group.size());
       if (!node) {
-        throw BuildError("aggregator " + quoted(reg.module) + " cannot aggregate field " + quoted(group.front()) +
-                         " of type " + std::string(name_of(t)));
+        throw BuildError("aggregator " + quoted(reg.module) + " cannot aggregate field " +
+                         quoted(group.front()) + " of type " + std::string(name_of(t)));
       }
       add_group(reg.module, std::move(group), std::move(node), false);
       pending = std::move(rest);
@@ -314,7 +331,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   for (const std::string& f : field_order) {
     const Writer& w = writers[f].front();
     if (w.is_processor || governor.count(f) != 0) continue;
-    add_group("latest", {f}, make_aggregator_node(Latest{}, w.type, 1), true);  // single inserter writer
+    add_group("latest", {f}, make_aggregator_node(Latest{}, w.type, 1),
+              true);  // single inserter writer
   }
   for (const std::string& f : field_order) {
     const Writer& w = writers[f].front();
@@ -330,12 +348,14 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   const auto check_read = [&](const std::string& module, const BoundSlot& s) {
     const auto it = field_index.find(s.field);
     if (it == field_index.end()) {
-      throw BuildError("module " + quoted(module) + " reads field " + quoted(s.field) + ", which no module writes");
+      throw BuildError("module " + quoted(module) + " reads field " + quoted(s.field) +
+                       ", which no module writes");
     }
     const FieldInfo& f = fields_[it->second];
     if (f.type != s.type) {
-      throw BuildError("type mismatch on field " + quoted(s.field) + ": module " + quoted(module) + " reads it as " +
-                       std::string(name_of(s.type)) + " but it holds " + std::string(name_of(f.type)) +
+      throw BuildError("type mismatch on field " + quoted(s.field) + ": module " + quoted(module) +
+                       " reads it as " + std::string(name_of(s.type)) + " but it holds " +
+                       std::string(name_of(f.type)) +
                        (f.aggregator.empty() ? "" : " (the output of " + f.aggregator + ")"));
     }
   };
@@ -348,7 +368,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     }
     for (const std::string& f : p->extra_reads()) {
       if (field_index.find(f) == field_index.end()) {
-        throw BuildError("module " + quoted(p->module()) + " reads field " + quoted(f) + ", which no module writes");
+        throw BuildError("module " + quoted(p->module()) + " reads field " + quoted(f) +
+                         ", which no module writes");
       }
     }
   }
@@ -357,7 +378,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   std::vector<GraphNode> nodes;
   std::vector<std::vector<Edge>> edges;
   const std::size_t agg0 = im.inserts.size(), proc0 = agg0 + im.aggregators.size();
-  for (std::size_t i = 0; i < im.inserts.size(); ++i) nodes.push_back({0, inserter_stats_[i].device + "/" + inserter_stats_[i].module});
+  for (std::size_t i = 0; i < im.inserts.size(); ++i)
+    nodes.push_back({0, inserter_stats_[i].device + "/" + inserter_stats_[i].module});
   for (const auto& a : im.aggregators) nodes.push_back({1, a.name});
   for (const auto& p : im.processors) nodes.push_back({2, p->module()});
   edges.resize(nodes.size());
@@ -380,7 +402,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     for (const std::string& f : reads) {
       const std::size_t from = producer.at(f);
       if (from == proc0 + p) {
-        throw BuildError("dependency cycle: " + quoted(nodes[from].name) + " reads field " + quoted(f) + ", which it writes");
+        throw BuildError("dependency cycle: " + quoted(nodes[from].name) + " reads field " +
+                         quoted(f) + ", which it writes");
       }
       edges[from].push_back({proc0 + p, f});
     }
@@ -424,8 +447,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     for (std::size_t i = static_cast<std::size_t>(seen[at]); i < path.size(); ++i) {
       const std::size_t reader = path[i];
       const auto& in = incoming[reader].front();
-      text += (text.empty() ? "" : ", ") + quoted(nodes[reader].name) + " reads " + quoted(in.second) +
-              " written by " + quoted(nodes[in.first].name);
+      text += (text.empty() ? "" : ", ") + quoted(nodes[reader].name) + " reads " +
+              quoted(in.second) + " written by " + quoted(nodes[in.first].name);
     }
     throw BuildError("dependency cycle: " + text);
   }
@@ -434,7 +457,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     if (n < agg0) {
       im.order.push_back({StepInfo::Stage::insert, n});
       for (const BoundSlot& s : im.inserts[n].node->slots()) {
-        (s.role == Role::data_in ? info.reads : info.writes).push_back(s.role == Role::data_in ? "frame." + s.field : s.field);
+        (s.role == Role::data_in ? info.reads : info.writes)
+            .push_back(s.role == Role::data_in ? "frame." + s.field : s.field);
       }
     } else if (n < proc0) {
       info.stage = StepInfo::Stage::aggregate;
@@ -444,18 +468,21 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
       info.stage = StepInfo::Stage::process;
       im.order.push_back({StepInfo::Stage::process, n - proc0});
       const auto& p = im.processors[n - proc0];
-      for (const BoundSlot& s : p->slots()) (s.role == Role::model_in ? info.reads : info.writes).push_back(s.field);
+      for (const BoundSlot& s : p->slots())
+        (s.role == Role::model_in ? info.reads : info.writes).push_back(s.field);
       for (const std::string& f : p->extra_reads()) info.reads.push_back(f);
     }
     step_info_.push_back(std::move(info));
   }
 
   // --- memory: the block pool, staging areas, bindings -------------------------------------
-  store_ = std::make_unique<BlockStore>(grid_, std::move(columns), StoreCapacity{options.block_capacity, options.active_capacity});
+  store_ = std::make_unique<BlockStore>(
+      grid_, std::move(columns), StoreCapacity{options.block_capacity, options.active_capacity});
   for (auto& p : im.processors) {
     std::vector<std::size_t> slot_columns, extra_columns;
     std::vector<FieldType> extra_types;
-    for (const BoundSlot& s : p->slots()) slot_columns.push_back(fields_[field_index.at(s.field)].column);
+    for (const BoundSlot& s : p->slots())
+      slot_columns.push_back(fields_[field_index.at(s.field)].column);
     for (const std::string& f : p->extra_reads()) {
       extra_columns.push_back(fields_[field_index.at(f)].column);
       extra_types.push_back(fields_[field_index.at(f)].type);
@@ -495,7 +522,9 @@ const FieldInfo* Pipeline::field(std::string_view name) const {
   return nullptr;
 }
 
-void Pipeline::reset() { store_->reset_frame(); }
+void Pipeline::reset() {
+  store_->reset_frame();
+}
 
 void Pipeline::run_inserter(std::size_t index) {
   Impl::InsertStep& step = impl_->inserts[index];
@@ -509,7 +538,8 @@ void Pipeline::run_inserter(std::size_t index) {
     step.data_columns[j] = nullptr;
     if (slots[j].role != Role::data_in) continue;
     const FrameColumn* col = frame->find(slots[j].field);
-    if (col == nullptr || col->type != slots[j].type || (col->data == nullptr && frame->count > 0)) {
+    if (col == nullptr || col->type != slots[j].type ||
+        (col->data == nullptr && frame->count > 0)) {
       c.frames_rejected = 1;
       return;
     }
@@ -529,7 +559,9 @@ void Pipeline::run_inserter(std::size_t index) {
     for (const Impl::Feed& feed : step.feeds) {
       std::array<const void*, 3> values{};
       for (std::size_t g = 0; g < 3; ++g) {
-        values[g] = feed.staging_slot[g] < 0 ? nullptr : st.values[static_cast<std::size_t>(feed.staging_slot[g])].data();
+        values[g] = feed.staging_slot[g] < 0
+                        ? nullptr
+                        : st.values[static_cast<std::size_t>(feed.staging_slot[g])].data();
       }
       feed.node->accumulate(*store_, st.ids.data(), m, values.data(), ctx.weight);
     }
@@ -544,15 +576,22 @@ void Pipeline::execute() {
   reset();
   timings_[static_cast<std::size_t>(StageId::reset)].add(elapsed_ns(t));
 
-  for (std::size_t d = 0; d < impl_->devices.size(); ++d) impl_->frames[d] = impl_->devices[d]->take();
+  for (std::size_t d = 0; d < impl_->devices.size(); ++d)
+    impl_->frames[d] = impl_->devices[d]->take();
   std::array<std::int64_t, 3> stage_ns{};
   for (std::size_t i = 0; i < inserter_stats_.size(); ++i) inserter_stats_[i].cycle = {};
   for (const Impl::Step& s : impl_->order) {
     t = Clock::now();
     switch (s.stage) {
-      case StepInfo::Stage::insert: run_inserter(s.index); break;
-      case StepInfo::Stage::aggregate: impl_->aggregators[s.index].node->finalize(*store_, executor_); break;
-      case StepInfo::Stage::process: impl_->processors[s.index]->run(*store_, grid_, executor_); break;
+      case StepInfo::Stage::insert:
+        run_inserter(s.index);
+        break;
+      case StepInfo::Stage::aggregate:
+        impl_->aggregators[s.index].node->finalize(*store_, executor_);
+        break;
+      case StepInfo::Stage::process:
+        impl_->processors[s.index]->run(*store_, grid_, executor_);
+        break;
     }
     stage_ns[static_cast<std::size_t>(s.stage)] += elapsed_ns(t);
   }
@@ -568,7 +607,9 @@ void Pipeline::for_each_active(const std::function<void(VoxelIndex)>& f) const {
   for (const std::uint32_t slot : store_->active_slots()) f(store_->voxel_of_slot(slot));
 }
 
-std::size_t Pipeline::model_bytes() const { return store_->reserved_bytes() + impl_->staging_bytes; }
+std::size_t Pipeline::model_bytes() const {
+  return store_->reserved_bytes() + impl_->staging_bytes;
+}
 
 std::string Pipeline::describe() const {
   std::ostringstream s;
@@ -586,8 +627,9 @@ std::string Pipeline::describe() const {
   }
   s << "fields:\n";
   for (const FieldInfo& f : fields_) {
-    s << "  " << f.name << "  " << name_of(f.type) << "  " << (f.lifetime == Lifetime::frame ? "frame" : "persistent")
-      << "  written by " << join(f.writers);
+    s << "  " << f.name << "  " << name_of(f.type) << "  "
+      << (f.lifetime == Lifetime::frame ? "frame" : "persistent") << "  written by "
+      << join(f.writers);
     if (!f.aggregator.empty()) s << " through " << f.aggregator;
     s << "\n";
   }
@@ -598,8 +640,8 @@ std::string Pipeline::describe() const {
       << (spec.lifetime == Lifetime::frame ? "active set" : "per block") << "\n";
   }
   s << "memory: " << store_->block_capacity() << " blocks of " << BlockStore::kVoxels << " voxels ("
-    << store_->block_bytes() << " B of persistent fields each), active set of " << store_->active_capacity()
-    << " voxels; model " << mib(model_bytes()) << " MiB reserved\n";
+    << store_->block_bytes() << " B of persistent fields each), active set of "
+    << store_->active_capacity() << " voxels; model " << mib(model_bytes()) << " MiB reserved\n";
   return s.str();
 }
 

@@ -27,7 +27,7 @@ struct AggregatorRegistration {
 };
 
 struct PipelineOptions {
-  std::size_t block_capacity = 8192;    // 4^3-voxel blocks in the pool
+  std::size_t block_capacity = 8192;     // 4^3-voxel blocks in the pool
   std::size_t active_capacity = 131072;  // voxels one cycle may touch
   int threads = 1;
 };
@@ -77,7 +77,8 @@ class Pipeline {
  public:
   /// Validates every contract against the whole graph and allocates all memory. Throws
   /// BuildError naming the module and field at fault.
-  Pipeline(const Grid& grid, std::vector<Device*> devices, std::vector<AggregatorRegistration> aggregators,
+  Pipeline(const Grid& grid, std::vector<Device*> devices,
+           std::vector<AggregatorRegistration> aggregators,
            std::vector<std::unique_ptr<ProcessorNode>> processors, const PipelineOptions& options);
   ~Pipeline();
   Pipeline(const Pipeline&) = delete;
@@ -130,13 +131,16 @@ template <FieldValue T>
 std::optional<T> Pipeline::value(std::string_view field_name, VoxelIndex v) const {
   const FieldInfo* f = field(field_name);
   if (f == nullptr || f->type != field_type_of<T>()) return std::nullopt;
-  if (v.x < 0 || v.y < 0 || v.z < 0 || v.x >= grid_.n() || v.y >= grid_.n() || v.z >= grid_.n()) return std::nullopt;
+  if (v.x < 0 || v.y < 0 || v.z < 0 || v.x >= grid_.n() || v.y >= grid_.n() || v.z >= grid_.n())
+    return std::nullopt;
   constexpr int e = BlockStore::kEdgeBits;
-  const std::uint32_t b = store_->find(static_cast<std::uint32_t>(v.x) >> e, static_cast<std::uint32_t>(v.y) >> e,
-                                       static_cast<std::uint32_t>(v.z) >> e);
+  const std::uint32_t b =
+      store_->find(static_cast<std::uint32_t>(v.x) >> e, static_cast<std::uint32_t>(v.y) >> e,
+                   static_cast<std::uint32_t>(v.z) >> e);
   if (b == BlockStore::kNone) return std::nullopt;
   constexpr std::uint32_t m = BlockStore::kEdge - 1;
-  const std::uint32_t local = (static_cast<std::uint32_t>(v.x) & m) | (static_cast<std::uint32_t>(v.y) & m) << e |
+  const std::uint32_t local = (static_cast<std::uint32_t>(v.x) & m) |
+                              (static_cast<std::uint32_t>(v.y) & m) << e |
                               (static_cast<std::uint32_t>(v.z) & m) << (2 * e);
   T out;
   const std::byte* src;

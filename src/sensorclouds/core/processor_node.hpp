@@ -20,8 +20,11 @@ class ProcessorNode {
 
   ProcessorNode(std::string module, std::vector<BoundSlot> slots, std::vector<std::string> extra,
                 ProcessorScope scope, bool parallel)
-      : module_(std::move(module)), slots_(std::move(slots)), extra_(std::move(extra)),
-        scope_(scope), parallel_(parallel) {}
+      : module_(std::move(module)),
+        slots_(std::move(slots)),
+        extra_(std::move(extra)),
+        scope_(scope),
+        parallel_(parallel) {}
   virtual ~ProcessorNode() = default;
 
   const std::string& module() const { return module_; }
@@ -74,7 +77,8 @@ class ProcessorNodeImpl final : public ProcessorNode {
 
  public:
   explicit ProcessorNodeImpl(P processor)
-      : ProcessorNode(std::string(module_name<P>()), bind_slots<C>(module_name<P>(), bindings_of(processor)),
+      : ProcessorNode(std::string(module_name<P>()),
+                      bind_slots<C>(module_name<P>(), bindings_of(processor)),
                       extra_reads_of(processor), processor_scope<P>(), processor_parallel<P>()),
         processor_(std::move(processor)) {}
 
@@ -99,7 +103,8 @@ class ProcessorNodeImpl final : public ProcessorNode {
     };
     if constexpr (processor_parallel<P>()) {
       const P& kernel = processor_;
-      executor.parallel_for(n, kAll ? 64 : 4096, [&](std::size_t b0, std::size_t b1) { body(kernel, b0, b1); });
+      executor.parallel_for(n, kAll ? 64 : 4096,
+                            [&](std::size_t b0, std::size_t b1) { body(kernel, b0, b1); });
     } else {
       body(processor_, 0, n);
     }
@@ -129,7 +134,8 @@ class ProcessorNodeImpl final : public ProcessorNode {
   void set_block(VoxelView<C, false>& v, BlockStore& store, std::uint32_t block,
                  std::array<const std::byte*, kMaxExtraReads>& extra) const {
     for (std::size_t s = 0; s < C::size; ++s) {
-      if ((v.frame_slots_ >> s & 1u) == 0) v.columns_[s] = store.block_column(block, slot_columns_[s]);
+      if ((v.frame_slots_ >> s & 1u) == 0)
+        v.columns_[s] = store.block_column(block, slot_columns_[s]);
     }
     for (std::size_t e = 0; e < extra_columns_.size(); ++e) {
       if ((v.extra_frame_ >> e & 1u) == 0) extra[e] = store.block_column(block, extra_columns_[e]);
@@ -137,7 +143,8 @@ class ProcessorNodeImpl final : public ProcessorNode {
   }
 
   template <class K>
-  void run_active(K& kernel, BlockStore& store, const Grid& grid, std::size_t begin, std::size_t end) const {
+  void run_active(K& kernel, BlockStore& store, const Grid& grid, std::size_t begin,
+                  std::size_t end) const {
     VoxelView<C> v;
     std::array<const std::byte*, kMaxExtraReads> extra{};
     bind_view(v, store, grid, extra);
@@ -171,8 +178,8 @@ class ProcessorNodeImpl final : public ProcessorNode {
   }
 
   template <class K>
-  void run_all(K& kernel, BlockStore& store, const Grid& grid, std::span<const std::uint32_t> blocks,
-               std::size_t begin, std::size_t end) const {
+  void run_all(K& kernel, BlockStore& store, const Grid& grid,
+               std::span<const std::uint32_t> blocks, std::size_t begin, std::size_t end) const {
     VoxelView<C> v;
     std::array<const std::byte*, kMaxExtraReads> extra{};
     bind_view(v, store, grid, extra);
@@ -192,8 +199,9 @@ class ProcessorNodeImpl final : public ProcessorNode {
 
   bool has_only_frame_columns(const VoxelView<C, false>& v) const {
     const std::uint64_t all = C::size == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << C::size) - 1;
-    const std::uint64_t extra_all =
-        extra_columns_.size() == 64 ? ~std::uint64_t{0} : (std::uint64_t{1} << extra_columns_.size()) - 1;
+    const std::uint64_t extra_all = extra_columns_.size() == 64
+                                        ? ~std::uint64_t{0}
+                                        : (std::uint64_t{1} << extra_columns_.size()) - 1;
     return v.frame_slots_ == all && v.extra_frame_ == extra_all;
   }
 

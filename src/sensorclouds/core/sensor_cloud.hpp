@@ -26,7 +26,8 @@ namespace sc {
 class SensorCloud {
  public:
   explicit SensorCloud(const GridConfig& grid, const PipelineOptions& options = {});
-  SensorCloud(int voxels_per_axis, double resolution_m, Origin origin, const PipelineOptions& options = {});
+  SensorCloud(int voxels_per_axis, double resolution_m, Origin origin,
+              const PipelineOptions& options = {});
 
   /// Devices stay owned by the caller and must outlive the cloud.
   template <class... D>
@@ -41,8 +42,9 @@ class SensorCloud {
   SensorCloud& register_aggregator(std::vector<std::string> fields, const A& aggregator = {}) {
     A a = aggregator;
     if constexpr (requires { a.prepare(); }) a.prepare();
-    aggregators_.push_back({std::string(A::name), std::move(fields),
-                            [a](FieldType t, std::size_t width) { return make_aggregator_node(a, t, width); }});
+    aggregators_.push_back(
+        {std::string(A::name), std::move(fields),
+         [a](FieldType t, std::size_t width) { return make_aggregator_node(a, t, width); }});
     return *this;
   }
 

@@ -21,7 +21,9 @@ class DurationRing {
     next_ = (next_ + 1) % ns_.size();
     if (count_ < ns_.size()) ++count_;
   }
-  std::int64_t last_ns() const { return count_ == 0 ? 0 : ns_[(next_ + ns_.size() - 1) % ns_.size()]; }
+  std::int64_t last_ns() const {
+    return count_ == 0 ? 0 : ns_[(next_ + ns_.size() - 1) % ns_.size()];
+  }
   /// Allocates: call outside the real-time cycle.
   DurationSummary summary() const;
   void clear() { count_ = next_ = 0; }

@@ -30,7 +30,8 @@ class VoxelView {
   template <FixedString Name>
   auto read() const {
     constexpr std::size_t i = C::template index_of<Role::model_in, Name>();
-    static_assert(i < C::size, "read<>(): field not declared as a model input in the module's contract");
+    static_assert(i < C::size,
+                  "read<>(): field not declared as a model input in the module's contract");
     using T = typename C::template slot_type<i>;
     const bool frame = kDense || (frame_slots_ >> i & 1u) != 0;
     if (!kDense && frame && !active_) return no_value<T>();  // a frame field not set this cycle
@@ -44,7 +45,8 @@ class VoxelView {
   template <FixedString Name, class V>
   void write(const V& value) {
     constexpr std::size_t i = C::template index_of<Role::model_out, Name>();
-    static_assert(i < C::size, "write<>(): field not declared as a model output in the module's contract");
+    static_assert(i < C::size,
+                  "write<>(): field not declared as a model output in the module's contract");
     using T = typename C::template slot_type<i>;
     const bool frame = kDense || (frame_slots_ >> i & 1u) != 0;
     if (!kDense && frame && !active_) return;
@@ -116,7 +118,8 @@ class PointInput {
   template <FixedString Name>
   auto read() const {
     constexpr std::size_t i = C::template index_of<Role::data_in, Name>();
-    static_assert(i < C::size, "read<>(): field not declared as a data input in the module's contract");
+    static_assert(i < C::size,
+                  "read<>(): field not declared as a data input in the module's contract");
     using T = typename C::template slot_type<i>;
     return static_cast<const T*>(columns_[i])[index_];
   }
@@ -144,7 +147,8 @@ class PointOutput {
   template <FixedString Name, class V>
   void write(const V& value) {
     constexpr std::size_t i = C::template index_of<Role::model_out, Name>();
-    static_assert(i < C::size, "write<>(): field not declared as a model output in the module's contract");
+    static_assert(i < C::size,
+                  "write<>(): field not declared as a model output in the module's contract");
     using T = typename C::template slot_type<i>;
     static_cast<T*>(columns_[i])[index_] = static_cast<T>(value);
   }

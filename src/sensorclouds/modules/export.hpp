@@ -8,8 +8,8 @@
 #include <string_view>
 #include <vector>
 
-#include "sensorclouds/core/field_type.hpp"
 #include "sensorclouds/core/binding.hpp"
+#include "sensorclouds/core/field_type.hpp"
 #include "sensorclouds/core/module.hpp"
 
 namespace sc {
@@ -17,7 +17,8 @@ namespace sc {
 /// Where an Export processor writes; owned by the application, filled anew each cycle.
 class ExportBuffer {
  public:
-  explicit ExportBuffer(std::size_t capacity) : capacity_(capacity), centers_(capacity), voxels_(capacity) {}
+  explicit ExportBuffer(std::size_t capacity)
+      : capacity_(capacity), centers_(capacity), voxels_(capacity) {}
 
   std::size_t size() const { return count_; }
   std::size_t capacity() const { return capacity_; }
@@ -38,7 +39,8 @@ class ExportBuffer {
   void prepare(std::span<const FieldType> types) {
     types_.assign(types.begin(), types.end());
     columns_.resize(types.size());
-    for (std::size_t f = 0; f < types.size(); ++f) columns_[f].assign(capacity_ * size_of(types[f]), std::byte{0});
+    for (std::size_t f = 0; f < types.size(); ++f)
+      columns_[f].assign(capacity_ * size_of(types[f]), std::byte{0});
   }
   void clear() { count_ = overflow_ = 0; }
   template <class View>
@@ -67,8 +69,10 @@ class ExportBuffer {
   std::size_t overflow_ = 0;
 };
 
-inline void prepare_export(ExportBuffer* out, std::span<const FieldType> types, std::string_view module) {
-  if (out == nullptr) throw BuildError("processor '" + std::string(module) + "' has no output buffer");
+inline void prepare_export(ExportBuffer* out, std::span<const FieldType> types,
+                           std::string_view module) {
+  if (out == nullptr)
+    throw BuildError("processor '" + std::string(module) + "' has no output buffer");
   out->prepare(types);
 }
 

@@ -10,8 +10,12 @@
 
 namespace sc {
 
-inline float log_odds(double p) { return static_cast<float>(std::log(p / (1.0 - p))); }
-inline double probability(float log_odds_value) { return 1.0 / (1.0 + std::exp(-static_cast<double>(log_odds_value))); }
+inline float log_odds(double p) {
+  return static_cast<float>(std::log(p / (1.0 - p)));
+}
+inline double probability(float log_odds_value) {
+  return 1.0 / (1.0 + std::exp(-static_cast<double>(log_odds_value)));
+}
 
 struct LogOddsOccupancy {
   static constexpr std::string_view name = "log_odds";

@@ -35,7 +35,7 @@ struct Mean {
       const float c = static_cast<float>(shared.count);
       out = {s.sum.x / c, s.sum.y / c, s.sum.z / c};
     } else {
-      out = s.sum / static_cast<T>(shared.count);
+      out = s.sum / static_cast<T>(shared.count);  // a division, as PCL's VoxelGrid computes it
     }
   }
 };

@@ -10,9 +10,10 @@
 
 namespace sc::tools {
 
-VoxelizeResult voxelize(std::span<const float> x, std::span<const float> y, std::span<const float> z,
-                        const GridConfig& grid) {
-  if (x.size() != y.size() || x.size() != z.size()) throw std::invalid_argument("voxelize: x, y, z differ in length");
+VoxelizeResult voxelize(std::span<const float> x, std::span<const float> y,
+                        std::span<const float> z, const GridConfig& grid) {
+  if (x.size() != y.size() || x.size() != z.size())
+    throw std::invalid_argument("voxelize: x, y, z differ in length");
   const std::size_t n = std::max<std::size_t>(x.size(), 1);
   // Sized for the worst case, every point in a voxel and block of its own.
   SensorCloud cloud(grid, PipelineOptions{.block_capacity = n, .active_capacity = n, .threads = 1});
@@ -25,8 +26,9 @@ VoxelizeResult voxelize(std::span<const float> x, std::span<const float> y, std:
       .register_processor(ExportActive{.fields = {"x", "y", "z"}, .out = &out})
       .build_pipeline();
 
-  const std::vector<FrameColumn> columns = {
-      {"x", FieldType::f32, x.data()}, {"y", FieldType::f32, y.data()}, {"z", FieldType::f32, z.data()}};
+  const std::vector<FrameColumn> columns = {{"x", FieldType::f32, x.data()},
+                                            {"y", FieldType::f32, y.data()},
+                                            {"z", FieldType::f32, z.data()}};
   source.submit(PointFrame{0.0, 0, x.size(), columns});
   cloud.execute_pipeline();
 
@@ -35,7 +37,8 @@ VoxelizeResult voxelize(std::span<const float> x, std::span<const float> y, std:
   r.points = c.points;
   r.non_finite = c.non_finite;
   r.out_of_grid = c.out_of_grid;
-  if (c.overflow != 0) throw std::logic_error("voxelize: the model overflowed although sized for every point");
+  if (c.overflow != 0)
+    throw std::logic_error("voxelize: the model overflowed although sized for every point");
   for (std::size_t i = 0; i < out.size(); ++i) {
     r.x.push_back(out.value<float>(0, i));
     r.y.push_back(out.value<float>(1, i));

@@ -19,7 +19,7 @@ struct VoxelizeResult {
 };
 
 /// Voxelizes points given in the grid's (world) frame.
-VoxelizeResult voxelize(std::span<const float> x, std::span<const float> y, std::span<const float> z,
-                        const GridConfig& grid);
+VoxelizeResult voxelize(std::span<const float> x, std::span<const float> y,
+                        std::span<const float> z, const GridConfig& grid);
 
 }  // namespace sc::tools

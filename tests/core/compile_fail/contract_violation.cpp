@@ -3,15 +3,16 @@
 #include <cstdint>
 #include <string_view>
 
+#include "sensorclouds/core/inserter_node.hpp"
 #include "sensorclouds/core/module.hpp"
 #include "sensorclouds/core/processor_node.hpp"
-#include "sensorclouds/core/inserter_node.hpp"
 
 namespace {
 
 struct Filter {
   static constexpr std::string_view name = "filter";
-  using contract = sc::Contract<sc::ModelIn<"temperature", float>, sc::ModelOut<"human", std::uint8_t>>;
+  using contract =
+      sc::Contract<sc::ModelIn<"temperature", float>, sc::ModelOut<"human", std::uint8_t>>;
   template <class V>
   void operator()(V& v) const {
 #if SC_VIOLATION == 1
