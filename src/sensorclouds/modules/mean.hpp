@@ -28,14 +28,16 @@ struct Mean {
   void accumulate(State<T>& s, const T& v, float /*weight*/) const {
     s.sum = s.sum + v;
   }
+  // Without a branch (the unused quotient of an empty voxel is discarded), so the loop over the
+  // active set vectorises.
   template <class T>
   void finalize(const State<T>& s, const Shared& shared, T& out) const {
-    if (shared.count == 0) return;
+    const bool any = shared.count != 0;
     if constexpr (std::is_same_v<T, Vec3f>) {
       const float c = static_cast<float>(shared.count);
-      out = {s.sum.x / c, s.sum.y / c, s.sum.z / c};
+      out = any ? Vec3f{s.sum.x / c, s.sum.y / c, s.sum.z / c} : out;
     } else {
-      out = s.sum / static_cast<T>(shared.count);  // a division, as PCL's VoxelGrid computes it
+      out = any ? s.sum / static_cast<T>(shared.count) : out;  // a division, as PCL's VoxelGrid does
     }
   }
 };
