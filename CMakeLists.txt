@@ -15,7 +15,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(SC_NATIVE "Compile our own code with -march=native (never the PCL-facing benchmarks)" OFF)
 option(SC_BUILD_TESTS "Build the tests" ON)
 option(SC_BUILD_BENCH "Build the benchmarks" ON)
-option(SC_SANITIZE "Sanitizers for our code: address, thread or empty" "")
+set(SC_SANITIZE "" CACHE STRING "Sanitizers for our code, e.g. address,undefined or thread; empty for none")
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)

@@ -1,7 +1,18 @@
 #!/usr/bin/env bash
-# The whole test suite: install, build, run every test through CTest.
+# The whole test suite: install, build, run every test through CTest, then the real-time core's
+# and the file readers' tests again under AddressSanitizer and UndefinedBehaviorSanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh
 ctest --test-dir build --output-on-failure --parallel "$(nproc)"
+
+sanitized=(sc_aggregator_reference_test sc_build_errors_test sc_model_memory_test sc_io_test sc_voxelize_test)
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSC_SANITIZE=address,undefined \
+  -DSC_BUILD_BENCH=OFF >/dev/null
+cmake --build build-asan --parallel "$(nproc)" --target "${sanitized[@]}"
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+for t in "${sanitized[@]}"; do
+  echo "== $t (address, undefined)"
+  build-asan/bin/"$t" --gtest_brief=1
+done

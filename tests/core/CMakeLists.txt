@@ -14,6 +14,9 @@ foreach(case 1 2 3 4 5)
   set_tests_properties(contract.violation_${case}_does_not_compile PROPERTIES
                        PASS_REGULAR_EXPRESSION "not declared as a (model input|model output|data input) in the module's contract")
 endforeach()
-sc_add_test(sc_no_allocation_test SOURCES no_allocation_test.cpp LIBS sc_core)
+# It replaces malloc to count allocations, which a sanitizer's allocator forbids.
+if(NOT SC_SANITIZE)
+  sc_add_test(sc_no_allocation_test SOURCES no_allocation_test.cpp LIBS sc_core)
+endif()
 sc_add_test(sc_aggregator_reference_test SOURCES aggregator_reference_test.cpp LIBS sc_core)
 sc_add_test(sc_model_memory_test SOURCES model_memory_test.cpp LIBS sc_core)

@@ -101,7 +101,9 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   active_mask_.assign(blocks, 0);
   active_id_ = std::make_unique<std::uint32_t[]>(blocks * kVoxels);
   active_slot_ = std::make_unique<std::uint32_t[]>(active);
-  touched_ = std::make_unique<std::uint32_t[]>(blocks);
+  // One spare entry: touch_all writes the next entry unconditionally, then counts it only for
+  // a block touched for the first time.
+  touched_ = std::make_unique<std::uint32_t[]>(blocks + 1);
 
   reserved_bytes_ =
       blocks * (block_bytes_ + kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +
