@@ -75,7 +75,12 @@ void BM_SensorClouds_Cycle(benchmark::State& state) {
   state.counters["model_MiB"] = static_cast<double>(p.model_bytes()) / (1024.0 * 1024.0);
   state.counters["dropped"] = static_cast<double>(p.inserter_stats()[0].cycle.dropped());
 }
-BENCHMARK(BM_SensorClouds_Cycle)->Arg(1)->Arg(2)->UseManualTime()->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SensorClouds_Cycle)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseManualTime()
+    ->Iterations(1000)
+    ->Unit(benchmark::kMicrosecond);
 
 // The processor pass over the active voxels of that cycle.
 void BM_SensorClouds_ProcessActive(benchmark::State& state) {
