@@ -95,6 +95,13 @@ namespace {
 
 void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts);
 
+// Why a point the kernel left with a negative index was dropped.
+void count_drop(std::int32_t x, InsertCounts& counts) {
+  counts.non_finite += x == kNonFinite;
+  counts.not_placed += x == kNotPlaced;
+  counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
+}
+
 // Turns the voxel indices a kernel left in the staging area into active-set numbers,
 // allocating blocks on first use; counts what is dropped and why.
 void resolve_ids(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts) {
@@ -119,9 +126,7 @@ void resolve_ids(BlockStore& store, Staging& st, std::size_t count, InsertCounts
         ++counts.overflow;
       }
     } else {
-      counts.non_finite += x == kNonFinite;
-      counts.not_placed += x == kNotPlaced;
-      counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
+      count_drop(x, counts);
     }
     st.ids[k] = slot;
   }
@@ -136,9 +141,7 @@ void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, Inse
     const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
     st.ids[k] = BlockStore::kNone;
     if ((x | y | z) < 0) {
-      counts.non_finite += x == kNonFinite;
-      counts.not_placed += x == kNotPlaced;
-      counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
+      count_drop(x, counts);
       continue;
     }
     const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
