@@ -8,7 +8,9 @@
 
 #include "pcl_peer.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
+#include "sensorclouds/modules/log_odds.hpp"
 #include "sensorclouds/modules/mean.hpp"
+#include "sensorclouds/modules/occupancy_rays.hpp"
 #include "sensorclouds/modules/points_inserter.hpp"
 #include "sensorclouds/modules/range_filter.hpp"
 #include "sensorclouds/sim/bench_scene.hpp"
@@ -98,6 +100,50 @@ BENCHMARK(BM_SensorClouds_ProcessActive)
     ->Arg(2)
     ->UseManualTime()
     ->Unit(benchmark::kMicrosecond);
+
+// Log-odds occupancy with free space: a ray from the camera to every point (OctoMap's
+// insertPointCloud semantics); the model persists, so each cycle updates the same voxels.
+void BM_SensorClouds_OccupancyRays(benchmark::State& state) {
+  const auto& c = bench_cloud();
+  std::vector<sc::FrameColumn> columns = {{"x", sc::FieldType::f32, c.x.data()},
+                                          {"y", sc::FieldType::f32, c.y.data()},
+                                          {"z", sc::FieldType::f32, c.z.data()}};
+  sc::Device camera("camera", sc::xyz_fields(), c.T_world_sensor);
+  camera.register_inserter(sc::OccupancyRays{});
+  sc::SensorCloud cloud(sc::GridConfig{256, 0.025, sc::Origin::center()},
+                        sc::PipelineOptions{.block_capacity = 1 << 17,
+                                            .active_capacity = 1 << 23,
+                                            .threads = static_cast<int>(state.range(0))});
+  cloud.add_devices(camera)
+      .complete_device_registration()
+      .register_aggregator<sc::LogOddsOccupancy>({"occupancy"})
+      .build_pipeline();
+  std::uint64_t seq = 0;
+  const auto cycle = [&] {
+    camera.submit({static_cast<double>(seq) / 30.0, seq, c.size(), columns});
+    ++seq;
+    cloud.execute_pipeline();
+  };
+  cycle();
+  const sc::Pipeline& p = cloud.pipeline();
+  for (auto _ : state) {
+    cycle();
+    state.SetIterationTime(stage_seconds(p, sc::StageId::cycle));
+  }
+  state.counters["insert_us"] = p.timing(sc::StageId::insert).summary().p50_us;
+  state.counters["aggregate_us"] = p.timing(sc::StageId::aggregate).summary().p50_us;
+  state.counters["reset_us"] = p.timing(sc::StageId::reset).summary().p50_us;
+  state.counters["voxels"] = static_cast<double>(p.active_voxels());
+  state.counters["blocks"] = static_cast<double>(p.store().live_blocks().size());
+  state.counters["model_MiB"] = static_cast<double>(p.model_bytes()) / (1024.0 * 1024.0);
+}
+BENCHMARK(BM_SensorClouds_OccupancyRays)
+    ->Arg(1)
+    ->Arg(2)
+    ->ArgName("threads")
+    ->UseManualTime()
+    ->Iterations(20)
+    ->Unit(benchmark::kMillisecond);
 
 void BM_PCL_VoxelGrid(benchmark::State& state) {
   const sc::sim::PointsSoA world = sc::sim::to_world(bench_cloud());

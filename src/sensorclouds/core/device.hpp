@@ -11,6 +11,7 @@
 
 #include "sensorclouds/core/frame.hpp"
 #include "sensorclouds/core/inserter_node.hpp"
+#include "sensorclouds/core/ray_inserter_node.hpp"
 
 namespace sc {
 
@@ -32,9 +33,14 @@ class Device {
     return *this;
   }
 
-  template <PointInserterModule I>
-  Device& register_inserter(const I& inserter = {}) {
-    inserters_.push_back(std::make_shared<PointInserterNode<I>>(inserter));
+  template <class I>
+  requires PointInserterModule<I> || RayInserterModule<I> Device& register_inserter(
+      const I& inserter = {}) {
+    if constexpr (RayInserterModule<I>) {
+      inserters_.push_back(std::make_shared<RayInserterNode<I>>(inserter));
+    } else {
+      inserters_.push_back(std::make_shared<PointInserterNode<I>>(inserter));
+    }
     return *this;
   }
   std::span<const std::shared_ptr<const InserterNode>> inserters() const { return inserters_; }

@@ -17,6 +17,12 @@ class Executor {
     if (threads_ > 1) arena_ = std::make_unique<tbb::task_arena>(threads_);
   }
   int threads() const { return threads_; }
+  /// The calling thread's number in [0, threads()) inside parallel_for.
+  int thread_index() const {
+    if (threads_ == 1) return 0;
+    const int i = tbb::this_task_arena::current_thread_index();
+    return i < 0 ? 0 : i;
+  }
 
   /// Runs f(begin, end) over [0, n) in ranges of at least `grain`. Each index is visited once;
   /// callers keep results independent of how ranges are split.

@@ -93,6 +93,9 @@ struct Pipeline::Impl {
 
 namespace {
 
+// Ray inserters on grids up to this size keep one bit per grid voxel (16 MiB at 512^3).
+constexpr std::size_t kDenseRayBitsMaxN = 512;
+
 void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts);
 
 // Why a point the kernel left with a negative index was dropped.
@@ -200,11 +203,12 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
                            std::string(name_of(it->type)));
         }
       }
-      im.inserts.push_back({d,
-                            node,
-                            std::make_unique<Staging>(node->slots().size()),
-                            {},
-                            std::vector<const void*>(node->slots().size(), nullptr)});
+      im.inserts.push_back(
+          {d,
+           node,
+           std::make_unique<Staging>(node->slots().size(), node->staging_capacity(grid_.n())),
+           {},
+           std::vector<const void*>(node->slots().size(), nullptr)});
       inserter_stats_.push_back({dev.name(), node->module(), {}, {}});
     }
   }
@@ -496,10 +500,22 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     const auto& slots = st.node->slots();
     for (std::size_t j = 0; j < slots.size(); ++j) {
       if (slots[j].role != Role::model_out) continue;
-      st.staging->values[j].assign(Staging::kChunk * size_of(slots[j].type), std::byte{0});
+      st.staging->values[j].assign(st.staging->capacity * size_of(slots[j].type), std::byte{0});
       im.staging_bytes += st.staging->values[j].size();
     }
-    im.staging_bytes += Staging::kChunk * 4 * sizeof(std::uint32_t);
+    im.staging_bytes += st.staging->capacity * 4 * sizeof(std::uint32_t);
+    if (st.node->expanding()) {
+      st.staging->block_bits.assign(options.block_capacity, 0);
+      st.staging->block_stamp.assign(options.block_capacity, 0);
+      st.staging->block_cache.assign(Staging::kBlockCache, {});
+      const auto n = static_cast<std::size_t>(grid_.n());
+      if (n <= kDenseRayBitsMaxN) {
+        st.staging->dense_sets = static_cast<std::size_t>(executor_.threads());
+        st.staging->dense_bits.assign(st.staging->dense_sets * ((n * n * n + 63) / 64), 0);
+        im.staging_bytes += st.staging->dense_bits.size() * sizeof(std::uint64_t);
+      }
+      im.staging_bytes += options.block_capacity * (sizeof(std::uint64_t) + sizeof(std::uint32_t));
+    }
     for (const auto& a : im.aggregators) {
       Impl::Feed feed{a.node.get()};
       bool any = false;
@@ -555,10 +571,7 @@ void Pipeline::run_inserter(std::size_t index) {
   ctx.weight = dev.weight();
   ctx.stamp_s = frame->stamp_s;
   Staging& st = *step.staging;
-  for (std::size_t begin = 0; begin < frame->count; begin += Staging::kChunk) {
-    const std::size_t m = std::min(Staging::kChunk, frame->count - begin);
-    step.node->run(step.data_columns.data(), begin, m, st, ctx, grid_.mapping());
-    resolve_ids(*store_, st, m, c);
+  const auto feed_aggregators = [&](std::size_t m) {
     for (const Impl::Feed& feed : step.feeds) {
       std::array<const void*, 3> values{};
       for (std::size_t g = 0; g < 3; ++g) {
@@ -568,8 +581,30 @@ void Pipeline::run_inserter(std::size_t index) {
       }
       feed.node->accumulate(*store_, st.ids.data(), m, values.data(), ctx.weight);
     }
-  }
+  };
   c.points = frame->count;
+  if (step.node->expanding()) {
+    // The node finds the active-set numbers itself; drops are counted once per point.
+    if (++st.cycle == 0) {  // the stamps wrapped around: forget them all
+      std::fill(st.block_stamp.begin(), st.block_stamp.end(), 0u);
+      st.cycle = 1;
+    }
+    st.expand_phase = 0;
+    for (std::size_t cursor = 0; st.expand_phase != 2;) {
+      store_->make_room(st.capacity);
+      const std::size_t m = step.node->run_expanding(step.data_columns.data(), cursor, frame->count,
+                                                     st, ctx, grid_, *store_, c, executor_);
+      feed_aggregators(m);
+    }
+    c.inserted = c.points - (c.non_finite + c.out_of_grid + c.not_placed);
+    return;
+  }
+  for (std::size_t begin = 0; begin < frame->count; begin += Staging::kChunk) {
+    const std::size_t m = std::min(Staging::kChunk, frame->count - begin);
+    step.node->run(step.data_columns.data(), begin, m, st, ctx, grid_.mapping());
+    resolve_ids(*store_, st, m, c);
+    feed_aggregators(m);
+  }
   c.inserted = c.points - c.dropped();
 }
 

@@ -14,6 +14,7 @@
 #include "sensorclouds/core/device.hpp"
 #include "sensorclouds/core/executor.hpp"
 #include "sensorclouds/core/grid.hpp"
+#include "sensorclouds/core/insert_counts.hpp"
 #include "sensorclouds/core/processor_node.hpp"
 #include "sensorclouds/core/stage_timer.hpp"
 
@@ -30,20 +31,6 @@ struct PipelineOptions {
   std::size_t block_capacity = 8192;     // 4^3-voxel blocks in the pool
   std::size_t active_capacity = 131072;  // voxels one cycle may touch
   int threads = 1;
-};
-
-/// What happened to the points of one (device, inserter) pair.
-struct InsertCounts {
-  std::uint64_t frames = 0;
-  std::uint64_t frames_rejected = 0;  // a frame lacking a column the inserter reads
-  std::uint64_t points = 0;
-  std::uint64_t inserted = 0;
-  std::uint64_t non_finite = 0;
-  std::uint64_t out_of_grid = 0;
-  std::uint64_t not_placed = 0;  // the kernel did not place the point
-  std::uint64_t overflow = 0;    // the block pool was full
-  std::uint64_t dropped() const { return non_finite + out_of_grid + not_placed + overflow; }
-  InsertCounts& operator+=(const InsertCounts& o);
 };
 
 struct InserterStats {

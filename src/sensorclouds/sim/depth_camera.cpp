@@ -19,25 +19,15 @@ bool in_border(const PinholeIntrinsics& k, int border_px, int u, int v) {
   return u < border_px || v < border_px || u >= k.width - border_px || v >= k.height - border_px;
 }
 
-// The deterministic part of the sensor model: the true depth if the pixel returns, else NaN.
-// min_cos_incidence = cos(max_incidence_rad), hoisted out of the pixel loop.
-double true_depth_or_nan(const DepthCamera& camera, const Scene& scene,
-                         std::span<const ShapeId> candidates, int u, int v,
-                         double min_cos_incidence, Label& label_out) {
+// The deterministic part of the sensor model for one pixel, traced with the scene's candidates.
+double cast_true_depth_or_nan(const DepthCamera& camera, const Scene& scene,
+                              std::span<const ShapeId> candidates, int u, int v,
+                              double min_cos_incidence, Label& label_out) {
   double z_per_t = 0.0;
   const Ray ray = camera.pixel_ray_world(u, v, &z_per_t);
   const Hit hit = scene.cast(ray, candidates);
   label_out = hit.label;
-  const InvalidPixels& rules = camera.invalid;
-  if (!hit || in_border(camera.intrinsics, rules.border_px, u, v)) {
-    return std::numeric_limits<double>::quiet_NaN();
-  }
-  const double z_m = hit.t * z_per_t;
-  const double cos_incidence = std::abs(hit.normal.dot(ray.direction));
-  if (z_m < rules.min_depth_m || z_m > rules.max_depth_m || cos_incidence < min_cos_incidence) {
-    return std::numeric_limits<double>::quiet_NaN();
-  }
-  return z_m;
+  return true_depth_or_nan(camera, hit, ray, z_per_t, u, v, min_cos_incidence);
 }
 
 // Pixels are ray-cast in square tiles: camera rays are coherent, so culling the scene once
@@ -68,43 +58,11 @@ void cast_all_pixels(const DepthCamera& camera, const Scene& scene, DepthImage& 
       for (int v = v0; v <= v1; ++v) {
         for (int u = u0; u <= u1; ++u) {
           const std::size_t i = image.index(u, v);
-          image.depth_m[i] = static_cast<float>(true_depth_or_nan(
+          image.depth_m[i] = static_cast<float>(cast_true_depth_or_nan(
               camera, scene, candidates, u, v, min_cos_incidence, image.label[i]));
         }
       }
     }
-  }
-}
-
-// Random pass, in raster order. Draws happen whether or not a pixel is valid, so pixel i's noise
-// never depends on which other pixels returned.
-void apply_noise_and_dropout(const DepthCamera& camera, std::mt19937_64& rng, DepthImage& image) {
-  const double dropout = camera.invalid.dropout_probability;
-  const double truncation = camera.noise.truncation_sigmas;
-  // sigma_coeff / sd of the truncated unit normal: restores the requested standard deviation.
-  const double scale = camera.noise.axial_sigma_coeff_per_m / truncated_normal_sd(truncation);
-  NormalSource normal(truncation);
-  for (float& depth : image.depth_m) {
-    const bool dropped = uniform01(rng) < dropout;
-    const double n = normal(rng);
-    const double z_m = depth;  // NaN stays NaN
-    depth = dropped ? kInvalid : static_cast<float>(z_m + scale * z_m * z_m * n);
-  }
-}
-
-// Parameters that would make rendering meaningless or, for the truncation, loop forever.
-void validate(const DepthCamera& camera) {
-  const PinholeIntrinsics& k = camera.intrinsics;
-  if (k.width <= 0 || k.height <= 0 || !(k.fx > 0.0) || !(k.fy > 0.0)) {
-    throw std::invalid_argument("sc::sim::DepthCamera: image size and focal lengths must be > 0");
-  }
-  if (!(camera.noise.truncation_sigmas > 0.0) || !(camera.noise.axial_sigma_coeff_per_m >= 0.0)) {
-    throw std::invalid_argument(
-        "sc::sim::DepthCamera: noise needs truncation_sigmas > 0 and a sigma coefficient >= 0");
-  }
-  const double p = camera.invalid.dropout_probability;
-  if (!(p >= 0.0 && p <= 1.0)) {
-    throw std::invalid_argument("sc::sim::DepthCamera: dropout_probability must be in [0, 1]");
   }
 }
 
@@ -118,6 +76,36 @@ DepthImage blank_image(const PinholeIntrinsics& k) {
 }
 
 }  // namespace
+
+double true_depth_or_nan(const DepthCamera& camera, const Hit& hit, const Ray& ray, double z_per_t,
+                         int u, int v, double min_cos_incidence) {
+  const InvalidPixels& rules = camera.invalid;
+  if (!hit || in_border(camera.intrinsics, rules.border_px, u, v)) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  const double z_m = hit.t * z_per_t;
+  const double cos_incidence = std::abs(hit.normal.dot(ray.direction));
+  if (z_m < rules.min_depth_m || z_m > rules.max_depth_m || cos_incidence < min_cos_incidence) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return z_m;
+}
+
+// Draws happen whether or not a pixel is valid, so pixel i's noise never depends on which other
+// pixels returned.
+void apply_noise_and_dropout(const DepthCamera& camera, std::mt19937_64& rng, DepthImage& image) {
+  const double dropout = camera.invalid.dropout_probability;
+  const double truncation = camera.noise.truncation_sigmas;
+  // sigma_coeff / sd of the truncated unit normal: restores the requested standard deviation.
+  const double scale = camera.noise.axial_sigma_coeff_per_m / truncated_normal_sd(truncation);
+  NormalSource normal(truncation);
+  for (float& depth : image.depth_m) {
+    const bool dropped = uniform01(rng) < dropout;
+    const double n = normal(rng);
+    const double z_m = depth;  // NaN stays NaN
+    depth = dropped ? kInvalid : static_cast<float>(z_m + scale * z_m * z_m * n);
+  }
+}
 
 Ray DepthCamera::pixel_ray_world(double u, double v, double* z_per_t) const {
   // Inverse pinhole: the pixel's ray in the sensor frame is ((u - cx)/fx, (v - cy)/fy, 1).
@@ -133,8 +121,25 @@ Ray DepthCamera::pixel_ray_world(double u, double v, double* z_per_t) const {
   return ray;
 }
 
+// Parameters that would make rendering meaningless or, for the truncation, loop forever.
+void DepthCamera::validate() const {
+  const DepthCamera& camera = *this;
+  const PinholeIntrinsics& k = camera.intrinsics;
+  if (k.width <= 0 || k.height <= 0 || !(k.fx > 0.0) || !(k.fy > 0.0)) {
+    throw std::invalid_argument("sc::sim::DepthCamera: image size and focal lengths must be > 0");
+  }
+  if (!(camera.noise.truncation_sigmas > 0.0) || !(camera.noise.axial_sigma_coeff_per_m >= 0.0)) {
+    throw std::invalid_argument(
+        "sc::sim::DepthCamera: noise needs truncation_sigmas > 0 and a sigma coefficient >= 0");
+  }
+  const double p = camera.invalid.dropout_probability;
+  if (!(p >= 0.0 && p <= 1.0)) {
+    throw std::invalid_argument("sc::sim::DepthCamera: dropout_probability must be in [0, 1]");
+  }
+}
+
 DepthImage DepthCamera::render(const Scene& scene, std::mt19937_64& rng) const {
-  validate(*this);
+  validate();
   DepthImage image = blank_image(intrinsics);
   cast_all_pixels(*this, scene, image);
   apply_noise_and_dropout(*this, rng, image);
@@ -142,7 +147,7 @@ DepthImage DepthCamera::render(const Scene& scene, std::mt19937_64& rng) const {
 }
 
 DepthImage DepthCamera::render_noiseless(const Scene& scene) const {
-  validate(*this);
+  validate();
   DepthImage image = blank_image(intrinsics);
   cast_all_pixels(*this, scene, image);
   return image;

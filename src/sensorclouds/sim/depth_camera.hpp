@@ -48,11 +48,25 @@ struct DepthCamera {
   // Both throw std::invalid_argument for an empty image, focal lengths <= 0, a truncation <= 0
   // or a dropout probability outside [0, 1].
   DepthImage render_noiseless(const Scene& scene) const;
+  // The parameter checks both renders make; throws std::invalid_argument as they do.
+  void validate() const;
 
   // World-frame ray through the centre of pixel (u, v), and the factor depth = t * z_per_t
   // that turns its length t into the sensor-frame z.
   Ray pixel_ray_world(double u, double v, double* z_per_t = nullptr) const;
 };
+
+// The deterministic invalid-pixel rules (border, range, incidence) for one pixel: the z of `hit` on
+// `ray`, the ray through pixel (u, v) with depth = t * z_per_t, or NaN when the pixel does not
+// return. min_cos_incidence = cos(camera.invalid.max_incidence_rad), hoisted out of pixel loops.
+// render() applies exactly this to every pixel; renderers with their own ray casting reuse it.
+double true_depth_or_nan(const DepthCamera& camera, const Hit& hit, const Ray& ray, double z_per_t,
+                         int u, int v, double min_cos_incidence);
+
+// The random pass of render(), in place on a noiseless image: in raster order, per pixel one draw
+// for the dropout test, then one variate from a NormalSource; NaN pixels stay NaN. Expects the
+// parameters render() validates.
+void apply_noise_and_dropout(const DepthCamera& camera, std::mt19937_64& rng, DepthImage& image);
 
 // Optical-frame pose (x right, y down, z forward) of a camera at p_world whose forward axis has
 // heading yaw_rad (about world z, from +x) and is pitched pitch_down_rad below the horizon.

@@ -1,0 +1,354 @@
+// The framework's handle on a ray-casting inserter (OccupancyRays): per point, the end voxel as a
+// hit and every voxel the ray crosses between the sensor and it as a miss.
+//
+// Rays are walked from the measured point back towards the sensor, with the voxel traversal of
+// Amanatides & Woo (the one OctoMap's computeRayKeys uses), after clipping the segment to the
+// grid, so the occupied and free sets are OctoMap's. Rays of one sensor share most voxels near
+// it: a per-block bit set of the voxels already cleared this cycle stages each miss once.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <concepts>
+#include <cstdint>
+#include <limits>
+
+#include "sensorclouds/core/executor.hpp"
+#include "sensorclouds/core/inserter_node.hpp"
+
+namespace sc {
+
+template <class I>
+concept RayInserterModule = HasContract<I> && requires(const I& i) {
+  requires I::casts_rays;
+  { i.hit } -> std::convertible_to<std::uint8_t>;
+  { i.miss } -> std::convertible_to<std::uint8_t>;
+  { i.max_range_m } -> std::convertible_to<double>;
+};
+
+template <RayInserterModule I>
+class RayInserterNode final : public InserterNode {
+  using C = typename I::contract;
+
+ public:
+  explicit RayInserterNode(const I& inserter)
+      : InserterNode(std::string(module_name<I>()),
+                     bind_slots<C>(module_name<I>(), bindings_of(inserter))),
+        inserter_(inserter) {}
+
+  void run(const void* const*, std::size_t, std::size_t, Staging&, const InsertContext&,
+           const Grid::Mapping&) const override {}
+
+  bool expanding() const override { return true; }
+  // Room for many rays per pass; one traversal crosses at most 3n voxel borders.
+  std::size_t staging_capacity(int n) const override {
+    return kEntries + 3 * static_cast<std::size_t>(n) + 4;
+  }
+
+  std::size_t run_expanding(const void* const* data_columns, std::size_t& cursor, std::size_t end,
+                            Staging& st, const InsertContext& ctx, const Grid& grid,
+                            BlockStore& store, InsertCounts& counts,
+                            Executor& executor) const override {
+    const auto* xs =
+        static_cast<const float*>(data_columns[C::template index_of<Role::data_in, "x">()]);
+    const auto* ys =
+        static_cast<const float*>(data_columns[C::template index_of<Role::data_in, "y">()]);
+    const auto* zs =
+        static_cast<const float*>(data_columns[C::template index_of<Role::data_in, "z">()]);
+    auto* value = reinterpret_cast<std::uint8_t*>(
+        st.values[C::template index_of<Role::model_out, "occupancy">()].data());
+    const int n = grid.n();
+    const std::size_t longest = 3 * static_cast<std::size_t>(n) + 2;
+    const double inv_r = 1.0 / grid.resolution_m();
+    const Eigen::Vector3d corner = grid.min_corner_m();
+    const Eigen::Vector3d o = (ctx.t_world_sensor.cast<double>() - corner) * inv_r;
+    const double max_range = inserter_.max_range_m * inv_r;
+    if (++st.pass == 0) {  // wrapped around: forget every cached block
+      for (auto& c : st.block_cache) c.pass = 0;
+      st.pass = 1;
+    }
+    Walk w{st, store, value, counts, n};
+    const bool dense = !st.dense_bits.empty();
+    if (st.expand_phase == 0) {
+      // Hits staged, misses collected in the grid-wide bit set (or staged per ray).
+      for (; cursor < end && w.m + longest <= st.capacity; ++cursor) {
+        const Eigen::Vector3f pw =
+            ctx.R_world_sensor * Eigen::Vector3f(xs[cursor], ys[cursor], zs[cursor]) +
+            ctx.t_world_sensor;
+        if (!pw.allFinite()) {
+          ++counts.non_finite;
+          continue;
+        }
+        const Eigen::Vector3d e = (pw.cast<double>() - corner) * inv_r;
+        if (max_range >= 0.0 && (e - o).norm() > max_range) {
+          ++counts.not_placed;
+          continue;
+        }
+        const std::int32_t key[3] = {floor_key(e.x()), floor_key(e.y()), floor_key(e.z())};
+        const bool end_inside = inside(key, n);
+        if (end_inside) {
+          w.stage(key[0], key[1], key[2], inserter_.hit, false);
+        } else {
+          ++counts.out_of_grid;
+        }
+        if (!dense) w.ray(e, o, key, end_inside, inserter_.miss);
+      }
+      if (cursor < end) return w.m;
+      if (!dense) {
+        st.expand_phase = 2;
+        return w.m;
+      }
+      // The traversals, in parallel: each thread marks the voxels it crosses in its own bit set.
+      const std::size_t words = st.dense_bits.size() / st.dense_sets;
+      executor.parallel_for(end, 2048, [&](std::size_t b0, std::size_t b1) {
+        const int t = executor.thread_index();
+        Walk tw{st, store, value, counts, n};
+        tw.dense = st.dense_bits.data() + static_cast<std::size_t>(t) * words;
+        for (std::size_t k = b0; k < b1; ++k) {
+          const Eigen::Vector3f pw =
+              ctx.R_world_sensor * Eigen::Vector3f(xs[k], ys[k], zs[k]) + ctx.t_world_sensor;
+          if (!pw.allFinite()) continue;
+          const Eigen::Vector3d e = (pw.cast<double>() - corner) * inv_r;
+          if (max_range >= 0.0 && (e - o).norm() > max_range) continue;
+          const std::int32_t key[3] = {floor_key(e.x()), floor_key(e.y()), floor_key(e.z())};
+          tw.ray(e, o, key, inside(key, n), inserter_.miss);
+        }
+      });
+      st.expand_phase = 1;
+      st.expand_word = 0;
+    }
+    // The collected misses, in memory order (blocks and voxels close together), clearing the
+    // bits for the next cycle.
+    const std::size_t words = st.dense_bits.size() / st.dense_sets;
+    std::size_t i = st.expand_word;
+    const auto nn = static_cast<std::uint64_t>(n);
+    for (; i < words && w.m + 64 <= st.capacity; ++i) {
+      std::uint64_t bits = 0;
+      for (std::size_t t = 0; t < st.dense_sets; ++t) {
+        bits |= st.dense_bits[t * words + i];
+        st.dense_bits[t * words + i] = 0;
+      }
+      if (bits == 0) continue;
+      while (bits != 0) {
+        const std::uint64_t v = i * 64 + static_cast<std::uint64_t>(std::countr_zero(bits));
+        bits &= bits - 1;
+        const auto x = static_cast<std::int32_t>(v % nn);
+        const auto y = static_cast<std::int32_t>(v / nn % nn);
+        const auto z = static_cast<std::int32_t>(v / (nn * nn));
+        w.stage(x, y, z, inserter_.miss, false);
+      }
+    }
+    st.expand_word = i;
+    if (i == words) st.expand_phase = 2;
+    return w.m;
+  }
+
+ private:
+  static constexpr std::size_t kEntries = std::size_t{1} << 16;
+
+  static std::int32_t floor_key(double v) {
+    // Clamped first so that far points cannot overflow the conversion.
+    return static_cast<std::int32_t>(std::floor(std::clamp(v, -1e9, 1e9)));
+  }
+  static bool inside(const std::int32_t* k, int n) {
+    return k[0] >= 0 && k[1] >= 0 && k[2] >= 0 && k[0] < n && k[1] < n && k[2] < n;
+  }
+
+  struct Walk {
+    Staging& st;
+    BlockStore& store;
+    std::uint8_t* value;
+    InsertCounts& counts;
+    int n;
+    std::size_t m = 0;
+    // The block the walk is in, and this cycle's free bits of it.
+    std::int32_t bkx = -1, bky = -1, bkz = -1;
+    std::uint32_t block = BlockStore::kNone;
+    std::uint64_t* bits = nullptr;
+    std::uint64_t* dense = nullptr;  // the grid-wide bit set, when the grid is small
+
+    void enter_block(std::int32_t x, std::int32_t y, std::int32_t z) {
+      constexpr int e = BlockStore::kEdgeBits;
+      bkx = x >> e;
+      bky = y >> e;
+      bkz = z >> e;
+      const std::uint32_t h = (static_cast<std::uint32_t>(bkx) * 73856093u ^
+                               static_cast<std::uint32_t>(bky) * 19349663u ^
+                               static_cast<std::uint32_t>(bkz) * 83492791u) &
+                              (Staging::kBlockCache - 1);
+      Staging::CachedBlock& c = st.block_cache[h];
+      if (c.pass == st.pass && c.bx == bkx && c.by == bky && c.bz == bkz) {
+        block = c.block;
+      } else {
+        block =
+            store.find_or_allocate(static_cast<std::uint32_t>(bkx), static_cast<std::uint32_t>(bky),
+                                   static_cast<std::uint32_t>(bkz));
+        if (block != BlockStore::kNone) c = {bkx, bky, bkz, block, st.pass};
+      }
+      if (block == BlockStore::kNone) {
+        bits = nullptr;
+        return;
+      }
+      if (st.block_stamp[block] != st.cycle) {
+        st.block_stamp[block] = st.cycle;
+        st.block_bits[block] = 0;
+      }
+      bits = &st.block_bits[block];
+    }
+
+    // Stages voxel (x, y, z): a hit always, a miss once per cycle.
+    [[gnu::always_inline]] inline void stage(std::int32_t x, std::int32_t y, std::int32_t z,
+                                             std::uint8_t v, bool is_free) {
+      constexpr int e = BlockStore::kEdgeBits;
+      constexpr std::int32_t mask = BlockStore::kEdge - 1;
+      if ((x >> e) != bkx || (y >> e) != bky || (z >> e) != bkz || bits == nullptr) {
+        enter_block(x, y, z);
+        if (bits == nullptr) {
+          ++counts.overflow;
+          return;
+        }
+      }
+      const auto local =
+          static_cast<std::uint32_t>((x & mask) | (y & mask) << e | (z & mask) << (2 * e));
+      if (is_free) {
+        const std::uint64_t bit = std::uint64_t{1} << local;
+        if ((*bits & bit) != 0) return;  // cleared by an earlier ray of this cycle
+        *bits |= bit;
+      }
+      const std::uint32_t id = store.touch(block, local);
+      if (id == BlockStore::kNone) ++counts.overflow;
+      st.ids[m] = id;
+      value[m++] = v;
+    }
+
+    // The traversal over the grid-wide bit set: a voxel index steps by a constant per axis.
+    void walk_dense(std::int32_t x, std::int32_t y, std::int32_t z, double tx, double ty, double tz,
+                    double dx, double dy, double dz, std::int32_t sx, std::int32_t sy,
+                    std::int32_t sz, std::int64_t budget, bool skip_first) {
+      const auto nn = static_cast<std::int64_t>(n);
+      std::int64_t i = (z * nn + y) * nn + x;
+      const std::int64_t di = sx, dj = sy * nn, dk = sz * nn * nn;
+      std::uint64_t* const bitset = dense;
+      const auto visit = [&] { bitset[i >> 6] |= std::uint64_t{1} << (i & 63); };
+      if (!skip_first) visit();
+      for (; budget > 0; --budget) {
+        if (tx < ty) {
+          if (tx < tz) {
+            x += sx;
+            tx += dx;
+            i += di;
+          } else {
+            z += sz;
+            tz += dz;
+            i += dk;
+          }
+        } else if (ty < tz) {
+          y += sy;
+          ty += dy;
+          i += dj;
+        } else {
+          z += sz;
+          tz += dz;
+          i += dk;
+        }
+        if (static_cast<std::uint32_t>(x) >= static_cast<std::uint32_t>(n) ||
+            static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
+            static_cast<std::uint32_t>(z) >= static_cast<std::uint32_t>(n))
+          return;
+        visit();
+      }
+    }
+
+    // Walks from the measured point a back to the sensor at b (voxel units); the voxel of a is
+    // skipped when it holds the point (staged as a hit).
+    void ray(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const std::int32_t* a_key,
+             bool skip_first, std::uint8_t miss) {
+      const Eigen::Vector3d d = b - a;
+      // Clip the segment to the grid's box [0, n]^3.
+      double t0 = 0.0, t1 = 1.0;
+      for (int i = 0; i < 3; ++i) {
+        if (d[i] == 0.0) {
+          if (a[i] < 0.0 || a[i] > n) return;
+          continue;
+        }
+        double ta = (0.0 - a[i]) / d[i], tb = (n - a[i]) / d[i];
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(t0, ta);
+        t1 = std::min(t1, tb);
+      }
+      if (t0 > t1) return;
+      const double length = d.norm();
+      if (length == 0.0) return;
+      const auto clamp_key = [&](double v) { return std::clamp(floor_key(v), 0, n - 1); };
+      std::int32_t k[3];
+      if (t0 == 0.0) {
+        k[0] = a_key[0];
+        k[1] = a_key[1];
+        k[2] = a_key[2];
+      } else {
+        const Eigen::Vector3d s = a + t0 * d;  // where the segment enters the grid
+        k[0] = clamp_key(s.x());
+        k[1] = clamp_key(s.y());
+        k[2] = clamp_key(s.z());
+        skip_first = false;
+      }
+      const Eigen::Vector3d g = a + t1 * d;  // the sensor, or where the segment leaves the grid
+      constexpr double kInf = std::numeric_limits<double>::max();
+      std::int32_t step[3];
+      double t_max[3], t_delta[3];
+      for (int i = 0; i < 3; ++i) {
+        const double dir = d[i] / length;
+        step[i] = dir > 0.0 ? 1 : (dir < 0.0 ? -1 : 0);
+        if (step[i] != 0) {
+          const double border = k[i] + 0.5 + 0.5 * step[i];
+          t_max[i] = (border - a[i]) / dir;
+          t_delta[i] = 1.0 / std::abs(dir);
+        } else {
+          t_max[i] = kInf;
+          t_delta[i] = kInf;
+        }
+      }
+      // At most |goal - start| steps per axis, whatever the rounding.
+      std::int64_t budget = std::abs(std::int64_t{clamp_key(g.x())} - k[0]) +
+                            std::abs(std::int64_t{clamp_key(g.y())} - k[1]) +
+                            std::abs(std::int64_t{clamp_key(g.z())} - k[2]);
+      std::int32_t x = k[0], y = k[1], z = k[2];
+      double tx = t_max[0], ty = t_max[1], tz = t_max[2];
+      const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
+      const std::int32_t sx = step[0], sy = step[1], sz = step[2];
+      if (dense != nullptr) {
+        walk_dense(x, y, z, tx, ty, tz, dx, dy, dz, sx, sy, sz, budget, skip_first);
+        return;
+      }
+      if (!skip_first) stage(x, y, z, miss, true);
+      for (; budget > 0; --budget) {
+        if (tx < ty) {
+          if (tx < tz) {
+            x += sx;
+            tx += dx;
+          } else {
+            z += sz;
+            tz += dz;
+          }
+        } else if (ty < tz) {
+          y += sy;
+          ty += dy;
+        } else {
+          z += sz;
+          tz += dz;
+        }
+        if (static_cast<std::uint32_t>(x) >= static_cast<std::uint32_t>(n) ||
+            static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
+            static_cast<std::uint32_t>(z) >= static_cast<std::uint32_t>(n))
+          return;
+        stage(x, y, z, miss, true);
+      }
+    }
+  };
+
+  I inserter_;
+};
+
+}  // namespace sc

@@ -1,0 +1,31 @@
+// Occupancy with free space: every point casts a ray from the sensor's origin (the device's pose
+// translation); the voxel it ends in gets a hit, every voxel the ray crosses before it a miss,
+// with the voxel traversal OctoMap's insertPointCloud uses. Combine with LogOddsOccupancy on the
+// same field: within one cycle a hit wins over misses, and each voxel is updated once.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "sensorclouds/core/contract.hpp"
+#include "sensorclouds/core/module.hpp"
+
+namespace sc {
+
+struct OccupancyRays {
+  static constexpr std::string_view name = "occupancy_rays";
+  static constexpr bool casts_rays = true;
+  using contract = Contract<DataIn<"x", float>, DataIn<"y", float>, DataIn<"z", float>,
+                            ModelOut<"occupancy", std::uint8_t>>;
+
+  std::string occupancy_field = "occupancy";
+  /// Points farther than this from the sensor are ignored (as OctoMap's maxrange); < 0: no limit.
+  double max_range_m = -1.0;
+  std::uint8_t hit = 1;
+  std::uint8_t miss = 0;
+
+  Bindings bindings() const { return {{"occupancy", occupancy_field}}; }
+};
+
+}  // namespace sc

@@ -1,0 +1,249 @@
+// OccupancyRays + LogOddsOccupancy against an analytic case, a brute-force segment/voxel
+// intersection, and OctoMap's insertPointCloud on the same points.
+#include "sensorclouds/modules/occupancy_rays.hpp"
+
+#include <gtest/gtest.h>
+#include <octomap/octomap.h>
+
+#include <cmath>
+#include <map>
+#include <random>
+#include <set>
+#include <tuple>
+#include <vector>
+
+#include "sensorclouds/core/sensor_cloud.hpp"
+#include "sensorclouds/modules/log_odds.hpp"
+#include "sensorclouds/sim/bench_scene.hpp"
+
+namespace {
+
+using Key = std::tuple<int, int, int>;
+
+struct Cloud {
+  std::vector<float> x, y, z;
+  std::array<sc::FrameColumn, 3> columns;
+  sc::PointFrame frame() {
+    columns = {sc::FrameColumn{"x", sc::FieldType::f32, x.data()},
+               sc::FrameColumn{"y", sc::FieldType::f32, y.data()},
+               sc::FrameColumn{"z", sc::FieldType::f32, z.data()}};
+    sc::PointFrame f;
+    f.count = x.size();
+    f.columns = columns;
+    return f;
+  }
+  void add(double px, double py, double pz) {
+    x.push_back(static_cast<float>(px));
+    y.push_back(static_cast<float>(py));
+    z.push_back(static_cast<float>(pz));
+  }
+};
+
+struct Rig {
+  sc::Device sensor;
+  sc::SensorCloud cloud;
+  Rig(const Eigen::Isometry3d& pose, int n, double r, sc::Origin origin,
+      std::size_t active = 1 << 20, int threads = 1)
+      : sensor("depth", sc::xyz_fields(), pose),
+        cloud(n, r, origin,
+              sc::PipelineOptions{
+                  .block_capacity = 65536, .active_capacity = active, .threads = threads}) {
+    sensor.register_inserter(sc::OccupancyRays{});
+    cloud.add_devices(sensor)
+        .complete_device_registration()
+        .register_aggregator<sc::LogOddsOccupancy>({"occupancy"});
+    cloud.build_pipeline();
+  }
+  // Voxel -> log-odds of every voxel the last cycle touched.
+  std::map<Key, float> touched() const {
+    std::map<Key, float> out;
+    const sc::Pipeline& p = cloud.pipeline();
+    p.for_each_active([&](sc::VoxelIndex v) {
+      out[{v.x, v.y, v.z}] = *p.value<float>("occupancy", v);
+    });
+    return out;
+  }
+};
+
+const float kHit = sc::log_odds(0.7);
+const float kMiss = sc::log_odds(0.4);
+
+TEST(OccupancyRays, AxisAlignedRayMissesEveryVoxelBeforeTheEndAndHitsTheEnd) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0.5, 0.5, 0.5);
+  Rig rig(pose, 16, 1.0, sc::Origin::corner());
+  Cloud c;
+  c.add(10.0, 0.0, 0.0);  // sensor frame: (10.5, 0.5, 0.5) in the world
+  rig.sensor.submit(c.frame());
+  rig.cloud.execute_pipeline();
+  const auto t = rig.touched();
+  ASSERT_EQ(t.size(), 11u);
+  for (int i = 0; i < 10; ++i) EXPECT_FLOAT_EQ(t.at({i, 0, 0}), kMiss) << i;
+  EXPECT_FLOAT_EQ(t.at({10, 0, 0}), kHit);
+  const sc::InsertCounts& n = rig.cloud.pipeline().inserter_stats()[0].cycle;
+  EXPECT_EQ(n.points, 1u);
+  EXPECT_EQ(n.inserted, 1u);
+}
+
+TEST(OccupancyRays, AHitWinsOverAMissInTheSameCycleAndMissesRepeatAcrossCycles) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0.5, 0.5, 0.5);
+  Rig rig(pose, 16, 1.0, sc::Origin::corner());
+  Cloud c;
+  c.add(10.0, 0.0, 0.0);
+  c.add(4.0, 0.0, 0.0);  // its end voxel lies on the first ray: hit wins
+  for (int cycle = 1; cycle <= 3; ++cycle) {
+    rig.sensor.submit(c.frame());
+    rig.cloud.execute_pipeline();
+    const auto t = rig.touched();
+    const auto k = static_cast<float>(cycle);
+    EXPECT_NEAR(t.at({4, 0, 0}), std::min(k * kHit, sc::log_odds(0.971)), 1e-5);
+    EXPECT_NEAR(t.at({3, 0, 0}), std::max(k * kMiss, sc::log_odds(0.1192)), 1e-5);
+  }
+}
+
+TEST(OccupancyRays, PointsOutsideTheGridStillClearTheVoxelsInsideAndAreCounted) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0.5, 0.5, 0.5);
+  Rig rig(pose, 16, 1.0, sc::Origin::corner());
+  Cloud c;
+  c.add(30.0, 0.0, 0.0);
+  c.add(std::nan(""), 0.0, 0.0);
+  c.add(0.0, std::numeric_limits<double>::infinity(), 0.0);
+  rig.sensor.submit(c.frame());
+  rig.cloud.execute_pipeline();
+  const auto t = rig.touched();
+  ASSERT_EQ(t.size(), 16u);
+  for (const auto& [k, l] : t) EXPECT_FLOAT_EQ(l, kMiss);
+  const sc::InsertCounts& n = rig.cloud.pipeline().inserter_stats()[0].cycle;
+  EXPECT_EQ(n.out_of_grid, 1u);
+  EXPECT_EQ(n.non_finite, 2u);
+  EXPECT_EQ(n.inserted, 0u);
+}
+
+// Does the open segment a-b pass through the unit box at k (voxel units)? Slab test, with a
+// margin: segments that only graze an edge or a corner are "unsure" and skipped by the caller.
+int segment_box(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Key& k, double margin) {
+  const Eigen::Vector3d lo(std::get<0>(k), std::get<1>(k), std::get<2>(k));
+  const auto hits = [&](double grow) {
+    double t0 = 0.0, t1 = 1.0;
+    for (int i = 0; i < 3; ++i) {
+      const double d = b[i] - a[i];
+      const double l = lo[i] - grow, h = lo[i] + 1.0 + grow;
+      if (std::abs(d) < 1e-15) {
+        if (a[i] < l || a[i] > h) return false;
+        continue;
+      }
+      double ta = (l - a[i]) / d, tb = (h - a[i]) / d;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      if (t0 > t1) return false;
+    }
+    return true;
+  };
+  const bool outer = hits(margin), inner = hits(-margin);
+  if (inner) return 1;
+  if (!outer) return 0;
+  return -1;  // unsure
+}
+
+// Grids up to 512^3 collect misses in a grid-wide bit set (one per thread), larger ones per
+// block: both must give the same voxels.
+class FreeVoxels : public testing::TestWithParam<std::tuple<int, int>> {};
+
+TEST_P(FreeVoxels, AreExactlyThoseTheSegmentCrosses) {
+  const auto [n, threads] = GetParam();
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.3, 19.7);
+  for (int trial = 0; trial < 100; ++trial) {
+    const Eigen::Vector3d o(u(rng), u(rng), u(rng)), p(u(rng), u(rng), u(rng));
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.translation() = o;
+    Rig rig(pose, n, 1.0, sc::Origin::corner(), 1 << 14, threads);
+    Cloud c;
+    c.add(p.x() - o.x(), p.y() - o.y(), p.z() - o.z());
+    rig.sensor.submit(c.frame());
+    rig.cloud.execute_pipeline();
+    const auto t = rig.touched();
+    const Key end{static_cast<int>(std::floor(c.x[0] + o.x())),
+                  static_cast<int>(std::floor(c.y[0] + o.y())),
+                  static_cast<int>(std::floor(c.z[0] + o.z()))};
+    ASSERT_TRUE(t.count(end)) << trial;
+    EXPECT_FLOAT_EQ(t.at(end), kHit);
+    const Eigen::Vector3d pe(c.x[0] + o.x(), c.y[0] + o.y(), c.z[0] + o.z());
+    for (int x = 0; x < 20; ++x)
+      for (int y = 0; y < 20; ++y)
+        for (int z = 0; z < 20; ++z) {
+          const Key k{x, y, z};
+          if (k == end) continue;
+          const int crossed = segment_box(o, pe, k, 1e-7);
+          if (crossed < 0) continue;
+          EXPECT_EQ(t.count(k) == 1, crossed == 1)
+              << "trial " << trial << " voxel " << x << "," << y << "," << z;
+          if (t.count(k)) {
+            EXPECT_FLOAT_EQ(t.at(k), kMiss);
+          }
+        }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(GridWideAndPerBlock, FreeVoxels,
+                         testing::Values(std::tuple{20, 1}, std::tuple{20, 2}, std::tuple{600, 1}));
+
+class AgainstOctoMap : public testing::TestWithParam<int> {};
+
+TEST_P(AgainstOctoMap, OccupiedAndFreeVoxelsAgreeOnTheBenchCloud) {
+  const sc::sim::BenchCloud bench = sc::sim::make_bench_cloud(6000, 3);
+  const double r = 0.025;
+  Rig rig(bench.T_world_sensor, 256, r, sc::Origin::center(), 1 << 21, GetParam());
+  Cloud c;
+  c.x = bench.x;
+  c.y = bench.y;
+  c.z = bench.z;
+  rig.sensor.submit(c.frame());
+  rig.cloud.execute_pipeline();
+  const auto ours = rig.touched();
+
+  octomap::OcTree tree(r);
+  octomap::Pointcloud pc;
+  const Eigen::Isometry3f T = bench.T_world_sensor.cast<float>();
+  for (std::size_t i = 0; i < bench.size(); ++i) {
+    const Eigen::Vector3f p = T * Eigen::Vector3f(bench.x[i], bench.y[i], bench.z[i]);
+    pc.push_back(p.x(), p.y(), p.z());
+  }
+  const Eigen::Vector3d o = bench.T_world_sensor.translation();
+  tree.insertPointCloud(pc, octomap::point3d(static_cast<float>(o.x()), static_cast<float>(o.y()),
+                                             static_cast<float>(o.z())));
+  // OctoMap keys are floor(x / r) + 32768; our centred 256^3 grid starts at -128 r.
+  std::size_t both = 0, agree = 0, only_octomap = 0;
+  // A pruned leaf stands for a cube of 2^(16 - depth) voxels per edge, from its index key on.
+  for (auto it = tree.begin_leafs(); it != tree.end_leafs(); ++it) {
+    const octomap::OcTreeKey key = it.getIndexKey();
+    const int edge = 1 << (16 - it.getDepth());
+    const bool occupied = tree.isNodeOccupied(*it);
+    for (int dx = 0; dx < edge; ++dx)
+      for (int dy = 0; dy < edge; ++dy)
+        for (int dz = 0; dz < edge; ++dz) {
+          const Key k{key[0] - 32768 + 128 + dx, key[1] - 32768 + 128 + dy,
+                      key[2] - 32768 + 128 + dz};
+          const auto f = ours.find(k);
+          if (f == ours.end()) {
+            ++only_octomap;
+            continue;
+          }
+          ++both;
+          agree += (f->second > 0.0f) == occupied;
+        }
+  }
+  const double agreement = static_cast<double>(agree) / static_cast<double>(both);
+  std::printf("voxels classified by both: %zu, agreement %.4f %%, OctoMap only: %zu, ours: %zu\n",
+              both, 100.0 * agreement, only_octomap, ours.size());
+  EXPECT_GT(both, 100000u);
+  EXPECT_GE(agreement, 0.995);
+  EXPECT_LE(static_cast<double>(only_octomap), 0.005 * static_cast<double>(both));
+  EXPECT_LE(static_cast<double>(ours.size() - both), 0.005 * static_cast<double>(both));
+}
+INSTANTIATE_TEST_SUITE_P(Threads, AgainstOctoMap, testing::Values(1, 2));
+
+}  // namespace
