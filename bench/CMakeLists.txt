@@ -7,3 +7,7 @@ endif()
 
 add_executable(sc_core_bench core_bench.cpp)
 target_link_libraries(sc_core_bench PRIVATE sc_core sc_sim sc_pcl_peer sc_flags benchmark::benchmark)
+
+# The simulated cell's sensor renders (needs no peer).
+add_executable(sc_sim_bench sim_bench.cpp)
+target_link_libraries(sc_sim_bench PRIVATE sc_sim sc_flags benchmark::benchmark)

@@ -10,3 +10,14 @@ if(PCL_FOUND)
 else()
   message(STATUS "PCL not found: comparisons with PCL are skipped")
 endif()
+
+# Debian's OctoMap (serial), for the occupancy comparisons.
+find_package(octomap QUIET)
+if(octomap_FOUND)
+  add_library(sc_octomap_peer STATIC octomap_peer.cpp)
+  target_include_directories(sc_octomap_peer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                             PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+  target_link_libraries(sc_octomap_peer PRIVATE ${OCTOMAP_LIBRARIES})
+else()
+  message(STATUS "OctoMap not found: comparisons with OctoMap are skipped")
+endif()

@@ -5,7 +5,9 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libtbb-dev libyaml-cpp-dev libcli11-dev libfmt-dev libspdlog-dev liblzf-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libtiff-dev libpng-dev
   libpcl-dev liboctomap-dev
+  python3 gnuplot-nox
 )
 missing=()
 for p in "${packages[@]}"; do

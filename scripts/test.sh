@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The whole test suite: install, build, run every test through CTest, then the real-time core's
-# and the file readers' tests again under AddressSanitizer and UndefinedBehaviorSanitizer.
+# and the file readers' tests again under AddressSanitizer and UndefinedBehaviorSanitizer, and
+# the frame hand-off between threads under ThreadSanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh
 ctest --test-dir build --output-on-failure --parallel "$(nproc)"
 
-sanitized=(sc_aggregator_reference_test sc_build_errors_test sc_model_memory_test sc_io_test sc_voxelize_test)
+sanitized=(sc_aggregator_reference_test sc_build_errors_test sc_model_memory_test sc_io_test
+  sc_io_ply_test sc_io_depth_images_test sc_io_frame_log_test sc_voxelize_test sc_inserters_test)
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSC_SANITIZE=address,undefined \
   -DSC_BUILD_BENCH=OFF >/dev/null
 cmake --build build-asan --parallel "$(nproc)" --target "${sanitized[@]}"
@@ -16,3 +18,9 @@ for t in "${sanitized[@]}"; do
   echo "== $t (address, undefined)"
   build-asan/bin/"$t" --gtest_brief=1
 done
+
+cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSC_SANITIZE=thread \
+  -DSC_BUILD_BENCH=OFF >/dev/null
+cmake --build build-tsan --parallel "$(nproc)" --target sc_frame_buffer_test
+echo "== sc_frame_buffer_test (thread)"
+TSAN_OPTIONS=halt_on_error=1 build-tsan/bin/sc_frame_buffer_test --gtest_brief=1

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "fixtures/test_modules.hpp"
+#include "sensorclouds/app/cell_devices.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
 #include "sensorclouds/modules/count.hpp"
 #include "sensorclouds/modules/export.hpp"
@@ -137,6 +138,8 @@ TEST_P(NoAllocation, HundredCyclesAfterWarmUpAllocateNothing) {
           Export{.mask = "upper", .fields = {"x", "y", "z", "occupancy"}, .out = &out});
   cloud.build_pipeline();
   const PointFrame fa = a.frame(), fb = b.frame();
+  camera.reserve_frames(std::max(fa.count, fb.count));
+  laser.reserve_frames(fb.count);
 
   const auto cycle = [&](std::uint64_t i) {
     PointFrame f = (i % 2 == 0) ? fa : fb;  // alternate clouds so blocks come and go
@@ -170,6 +173,48 @@ TEST(AllocationCounter, CountsAllocations) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Threads, NoAllocation, ::testing::Values(1, 2));
+
+// The simulated cell's application: depth image, laser and colour inserters, the voxel-driven
+// thermal projection and the density-gated ThermalFilter. Frames are rendered outside the
+// counted span; the cycles must allocate nothing.
+TEST_P(NoAllocation, TheCellsCyclesAllocateNothing) {
+  const sim::RobotCell cell;
+  app::CellDevices devices(cell, 3);
+  app::register_default_inserters(devices);
+  for (Device* d : devices.all()) {
+    const std::size_t n = d->intrinsics() ? d->intrinsics()->pixel_count() : d->laser()->beams;
+    d->reserve_frames(n);
+  }
+  SensorCloud cloud(
+      256, 0.025, Origin::center(),
+      PipelineOptions{.block_capacity = 16384, .active_capacity = 262144, .threads = GetParam()});
+  cloud.add_devices(devices.rgbd(), devices.laser(), devices.thermal())
+      .register_aggregator<Mean>({"x", "y", "z"})
+      .register_aggregator<Mean>({"color"})
+      .register_aggregator<Count>({"points"})
+      .register_processor(dense_thermal_filter());
+  cloud.build_pipeline();
+  const double t0 = cell.person().arrive_s();
+  for (int k = 0; k < 4; ++k) {  // warm-up: every device has delivered frames
+    devices.publish_due(t0 + k / 30.0);
+    cloud.execute_pipeline();
+  }
+  std::uint64_t allocations = 0;
+  std::size_t thermal_cycles = 0;
+  for (int k = 4; k < 40; ++k) {
+    devices.publish_due(t0 + k / 30.0);
+    g_allocations = 0;
+    g_counting = true;
+    cloud.execute_pipeline();
+    g_counting = false;
+    allocations += static_cast<std::uint64_t>(g_allocations.load());
+    thermal_cycles +=
+        static_cast<const ProjectionNode&>(*devices.thermal().projections()[0]).counts().frames;
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(cloud.pipeline().active_voxels(), 10000u);
+  EXPECT_GT(thermal_cycles, 5u);
+}
 
 }  // namespace
 }  // namespace sc

@@ -13,5 +13,11 @@ using Command = std::function<int()>;
 
 Command add_voxelize(CLI::App& app);
 Command add_demo(CLI::App& app);
+/// `run CONFIG.yaml`, `replay DIR`, `describe CONFIG.yaml`: applications from YAML files.
+Command add_run(CLI::App& app);
+Command add_replay(CLI::App& app);
+Command add_describe(CLI::App& app);
+/// `sensorclouds bench`: our cycle against PCL and OctoMap (bench_command.cpp).
+Command add_bench(CLI::App& app);
 
 }  // namespace sc::cli

@@ -14,12 +14,16 @@ int main(int argc, char** argv) {
   app.footer(
       "Examples:\n"
       "  sensorclouds demo --duration 10\n"
+      "  sensorclouds run configs/cell.yaml --duration 10 --events events.jsonl --record log\n"
+      "  sensorclouds replay log --fast\n"
+      "  sensorclouds describe configs/cell.yaml\n"
       "  sensorclouds voxelize scan.pcd --resolution 0.01 --voxels 512 --origin center --out "
       "scan_1cm.pcd\n"
       "Run 'sensorclouds COMMAND --help' for a command's options.");
   app.require_subcommand(1);
   std::map<CLI::App*, sc::cli::Command> commands;
-  for (auto add : {sc::cli::add_demo, sc::cli::add_voxelize}) {
+  for (auto add : {sc::cli::add_demo, sc::cli::add_run, sc::cli::add_replay,
+                   sc::cli::add_describe, sc::cli::add_voxelize, sc::cli::add_bench}) {
     CLI::App* before = app.get_subcommands({}).empty() ? nullptr : app.get_subcommands({}).back();
     sc::cli::Command run = add(app);
     CLI::App* sub = app.get_subcommands({}).back();

@@ -1,8 +1,116 @@
 #include "sensorclouds/cli/status_line.hpp"
 
 #include <fmt/core.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <map>
+
+#include "sensorclouds/cli/commands.hpp"
 
 namespace sc::cli {
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_stop_signal(int) {
+  g_stop.store(true);
+}
+
+void install_stop_handler() {
+  g_stop.store(false);
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+}
+
+// Prints status lines: rewritten in place on a terminal, one per line otherwise.
+class StatusPrinter {
+ public:
+  StatusPrinter() : tty_(isatty(fileno(stderr)) != 0) {}
+  void print(const std::string& line) {
+    if (tty_) {
+      fmt::print(stderr, "\r{}\x1b[K", line);
+    } else {
+      fmt::print(stderr, "{}\n", line);
+    }
+    std::fflush(stderr);
+    printed_ = true;
+  }
+  void finish() {
+    if (tty_ && printed_) fmt::print(stderr, "\n");
+  }
+
+ private:
+  bool tty_;
+  bool printed_ = false;
+};
+
+// "frames rgbd 30 laser 25 thermal 9" over the last second.
+class FrameRates {
+ public:
+  std::string text(const app::CycleReport& report) {
+    std::string s = "frames";
+    for (const app::DeviceCycle& d : report.devices()) {
+      s.append(fmt::format(" {} {}", d.name, d.frames_total - last_[d.name]));
+      last_[d.name] = d.frames_total;
+    }
+    return s;
+  }
+
+ private:
+  std::map<std::string, std::uint64_t> last_;
+};
+
+// What the processors found, the most of each over the cycles since the last status line (a
+// mask of projected data, like "human", is set only in cycles that took a new image).
+class FoundPeaks {
+ public:
+  void add(const app::CycleReport& report) {
+    if (peaks_.size() != report.found().size()) peaks_ = report.found();
+    for (std::size_t i = 0; i < peaks_.size(); ++i)
+      peaks_[i].second = std::max(peaks_[i].second, report.found()[i].second);
+  }
+  std::string take() {
+    std::string s;
+    for (auto& [name, n] : peaks_) {
+      if (!s.empty()) s.append(", ");
+      s.append(fmt::format("{} {} voxels", name, n));
+      n = 0;
+    }
+    return s.empty() ? "no processor output" : s;
+  }
+
+ private:
+  std::vector<std::pair<std::string, std::uint64_t>> peaks_;
+};
+
+void print_summary(const app::Application& a, const app::RunSummary& s) {
+  const Pipeline& p = a.pipeline();
+  const DurationSummary cyc = p.timing(StageId::cycle).summary();
+  const DurationSummary ins = p.timing(StageId::insert).summary();
+  const DurationSummary agg = p.timing(StageId::aggregate).summary();
+  const DurationSummary pro = p.timing(StageId::process).summary();
+  std::string frames;
+  for (const auto& [name, n] : s.frames) frames.append(fmt::format(" {} {}", name, n));
+  fmt::print(
+      "{} cycles in {:.2f} s ({:.1f} Hz), {} started late; frames taken:{}\n"
+      "full cycle (newest frames of all devices -> processors done) over the last {} cycles: "
+      "p50 {:.0f} us, p99 {:.0f} us, max {:.0f} us\n"
+      "  insert p50/p99 {:.0f}/{:.0f} us, aggregate {:.0f}/{:.0f} us, process {:.0f}/{:.0f} us\n",
+      s.cycles, s.wall_s, s.wall_s > 0 ? static_cast<double>(s.cycles) / s.wall_s : 0.0,
+      s.late_cycles, frames, cyc.samples, cyc.p50_us, cyc.p99_us, cyc.max_us, ins.p50_us,
+      ins.p99_us, agg.p50_us, agg.p99_us, pro.p50_us, pro.p99_us);
+}
+
+std::string format_eta(double s) {
+  const auto total = static_cast<long long>(s + 0.5);
+  return fmt::format("{}:{:02}", total / 60, total % 60);
+}
+
+}  // namespace
 
 std::string status_line(const Pipeline& p, double cycles_per_s, const std::string& found) {
   const auto t = [&](StageId s) { return p.timing(s).summary(); };
@@ -19,6 +127,79 @@ std::string status_line(const Pipeline& p, double cycles_per_s, const std::strin
       "process {:.0f}/{:.0f} us | points {} | voxels {} | dropped {} | {}",
       p.cycles(), cycles_per_s, cyc.p50_us, cyc.p99_us, ins.p50_us, ins.p99_us, agg.p50_us,
       agg.p99_us, pro.p50_us, pro.p99_us, points, p.active_voxels(), dropped, found);
+}
+
+void add_live_options(CLI::App& sub, LiveOptions& o) {
+  sub.add_option("--duration", o.duration_s, "seconds to run; 0 runs until Ctrl-C")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub.add_option("--rate", o.rate_hz, "cycles per second (default: the file's options.rate, 30)")
+      ->check(CLI::PositiveNumber);
+  sub.add_option("--threads", o.threads, "worker threads (default: the file's options.threads)")
+      ->check(CLI::Range(1, 256));
+  sub.add_option("--cycles", o.cycles, "stop after this many cycles");
+  sub.add_flag("--as-fast-as-possible", o.as_fast_as_possible,
+               "step simulated time by 1/rate per cycle, without threads or waiting "
+               "(deterministic)");
+  sub.add_option("--events", o.events, "write one JSON line per cycle to this file");
+  sub.add_option("--record", o.record,
+                 "record every frame the cycles took into this folder (for `replay`)");
+}
+
+app::LoadOptions load_options(const LiveOptions& o) {
+  app::LoadOptions l;
+  if (o.threads > 0) l.threads = o.threads;
+  return l;
+}
+
+int run_live(app::Application& a, const LiveOptions& o) {
+  install_stop_handler();
+  StatusPrinter printer;
+  FrameRates rates;
+  app::RunOptions r;
+  r.rate_hz = o.rate_hz;
+  r.duration_s = o.duration_s;
+  r.max_cycles = o.cycles;
+  r.stepped = o.as_fast_as_possible;
+  r.events = o.events;
+  r.record_dir = o.record;
+  r.stop = &g_stop;
+  FoundPeaks found;
+  r.on_cycle = [&](const app::Application&, const app::CycleReport& report) { found.add(report); };
+  r.on_second = [&](const app::Application& ap, const app::CycleReport& report, double hz) {
+    printer.print(
+        status_line(ap.pipeline(), hz, fmt::format("{} | {}", found.take(), rates.text(report))));
+  };
+  const app::RunSummary s = app::run(a, r);
+  printer.finish();
+  print_summary(a, s);
+  return kOk;
+}
+
+int replay_live(const std::string& dir, bool fast, const std::string& events) {
+  install_stop_handler();
+  const std::unique_ptr<app::Application> a = app::load_recording(dir);
+  StatusPrinter printer;
+  app::ReplayOptions r;
+  r.fast = fast;
+  r.events = events;
+  r.stop = &g_stop;
+  const auto start = std::chrono::steady_clock::now();
+  r.on_progress = [&](const app::Application& ap, const app::CycleReport& report,
+                      std::uint64_t done, std::uint64_t total, double hz) {
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double eta =
+        done == 0 ? 0.0 : elapsed / static_cast<double>(done) * static_cast<double>(total - done);
+    printer.print(fmt::format(
+        "replay {}/{} cycles ({:.0f} %), ETA {} | {}", done, total,
+        100.0 * static_cast<double>(done) / static_cast<double>(std::max<std::uint64_t>(total, 1)),
+        format_eta(eta), status_line(ap.pipeline(), hz, report.found_text())));
+  };
+  const app::RunSummary s = app::replay(*a, dir, r);
+  printer.finish();
+  print_summary(*a, s);
+  return kOk;
 }
 
 }  // namespace sc::cli

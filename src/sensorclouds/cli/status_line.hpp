@@ -1,8 +1,14 @@
-// The live status line of real-time runs: cycle rate, per-stage p50/p99, points, voxels, drops.
+// The live status line of real-time runs: cycle rate, per-stage p50/p99, points, voxels, drops,
+// and the shared driver of the commands that run an application (demo, run, replay).
 #pragma once
 
+#include <CLI/CLI.hpp>
+#include <cstdint>
 #include <string>
 
+#include "sensorclouds/app/application.hpp"
+#include "sensorclouds/app/cycle_report.hpp"
+#include "sensorclouds/app/runner.hpp"
 #include "sensorclouds/core/pipeline.hpp"
 
 namespace sc::cli {
@@ -10,5 +16,26 @@ namespace sc::cli {
 /// One line summarising the pipeline's recent cycles; `found` describes what the processors
 /// found (e.g. "band 1,204 voxels").
 std::string status_line(const Pipeline& pipeline, double cycles_per_s, const std::string& found);
+
+/// The options `demo` and `run` share.
+struct LiveOptions {
+  double duration_s = 0.0;
+  double rate_hz = 0.0;  // 0: the application's
+  int threads = 0;       // 0: the application's
+  std::uint64_t cycles = 0;
+  bool as_fast_as_possible = false;
+  std::string events;
+  std::string record;
+};
+void add_live_options(CLI::App& sub, LiveOptions& options);
+/// What the live options change in loading (threads).
+app::LoadOptions load_options(const LiveOptions& options);
+
+/// Runs an application with a live status line on stderr (a plain line every second when
+/// stderr is not a terminal) until the duration or Ctrl-C, then prints a summary on stdout
+/// with the full-cycle p50/p99/max. Returns the exit code.
+int run_live(app::Application& application, const LiveOptions& options);
+/// Replays a recording with progress and ETA on stderr.
+int replay_live(const std::string& dir, bool fast, const std::string& events);
 
 }  // namespace sc::cli

@@ -4,6 +4,20 @@
 
 namespace sc {
 
+std::string_view name_of(FrameKind kind) {
+  switch (kind) {
+    case FrameKind::points:
+      return "points";
+    case FrameKind::depth_image:
+      return "depth_image";
+    case FrameKind::laser_scan:
+      return "laser_scan";
+    case FrameKind::image:
+      return "image";
+  }
+  return "unknown";
+}
+
 Device::Device(std::string name, std::vector<FieldDecl> fields,
                const Eigen::Isometry3d& T_world_sensor)
     : name_(std::move(name)), fields_(std::move(fields)), T_world_sensor_(T_world_sensor) {

@@ -25,6 +25,10 @@ struct PointFrame {
   std::uint64_t sequence = 0;
   std::size_t count = 0;
   std::span<const FrameColumn> columns;
+  // Organized frames (images, scans as one row): count == width * height, row-major.
+  // Unorganized: width == count, height == 1 (or both 0).
+  std::uint32_t width = 0;
+  std::uint32_t height = 0;
 
   const FrameColumn* find(std::string_view name) const {
     for (const FrameColumn& c : columns) {

@@ -86,7 +86,9 @@ struct Pipeline::Impl {
   std::vector<std::optional<PointFrame>> frames;
   std::vector<InsertStep> inserts;
   std::vector<AggregatorEntry> aggregators;
-  std::vector<std::unique_ptr<ProcessorNode>> processors;
+  std::vector<std::shared_ptr<ProcessorNode>> processors;
+  // Per processor: the device a voxel-driven inserter samples, or none.
+  std::vector<std::optional<std::size_t>> projection_device;
   std::vector<Step> order;
   std::size_t staging_bytes = 0;
 };
@@ -170,7 +172,10 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   Impl& im = *impl_;
   im.devices = std::move(devices);
   im.frames.resize(im.devices.size());
-  im.processors = std::move(processors);
+  for (auto& p : processors) {
+    im.processors.push_back(std::move(p));
+    im.projection_device.push_back(std::nullopt);
+  }
 
   // --- inserters: one step per (device, inserter); data inputs checked against the device ---
   std::set<std::string> device_names;
@@ -178,8 +183,33 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     const Device& dev = *im.devices[d];
     if (!device_names.insert(dev.name()).second)
       throw BuildError("two devices are named " + quoted(dev.name()));
-    if (dev.inserters().empty())
+    if (dev.inserters().empty() && dev.projections().empty())
       throw BuildError("device " + quoted(dev.name()) + " has no inserter registered");
+    for (const auto& node : dev.projections()) {
+      node->set_name(dev.name() + "/" + node->module());
+      im.processors.push_back(node);
+      im.projection_device.push_back(d);
+    }
+    const auto check_data_in = [&](const std::string& who, const BoundSlot& s) {
+      const auto it = std::find_if(dev.fields().begin(), dev.fields().end(),
+                                   [&](const FieldDecl& f) { return f.name == s.field; });
+      if (it == dev.fields().end()) {
+        std::vector<std::string> names;
+        for (const FieldDecl& f : dev.fields()) names.push_back(f.name);
+        throw BuildError("inserter " + quoted(who) + " reads frame field " + quoted(s.field) +
+                         " but device " + quoted(dev.name()) + " provides only: " + join(names));
+      }
+      if (it->type != s.type) {
+        throw BuildError("inserter " + quoted(who) + " reads frame field " + quoted(s.field) +
+                         " as " + std::string(name_of(s.type)) + " but device " +
+                         quoted(dev.name()) + " provides it as " + std::string(name_of(it->type)));
+      }
+    };
+    for (const auto& node : dev.projections()) {
+      for (const BoundSlot& s : node->slots()) {
+        if (s.role == Role::data_in) check_data_in(node->module(), s);
+      }
+    }
     for (const auto& node : dev.inserters()) {
       const std::string who = dev.name() + "/" + node->module();
       for (const BoundSlot& s : node->slots()) {
@@ -187,21 +217,7 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
           throw BuildError("inserter " + quoted(who) + " declares model input " + quoted(s.field) +
                            ": point-driven inserters read only their frame");
         }
-        if (s.role != Role::data_in) continue;
-        const auto it = std::find_if(dev.fields().begin(), dev.fields().end(),
-                                     [&](const FieldDecl& f) { return f.name == s.field; });
-        if (it == dev.fields().end()) {
-          std::vector<std::string> names;
-          for (const FieldDecl& f : dev.fields()) names.push_back(f.name);
-          throw BuildError("inserter " + quoted(who) + " reads frame field " + quoted(s.field) +
-                           " but device " + quoted(dev.name()) + " provides only: " + join(names));
-        }
-        if (it->type != s.type) {
-          throw BuildError("inserter " + quoted(who) + " reads frame field " + quoted(s.field) +
-                           " as " + std::string(name_of(s.type)) + " but device " +
-                           quoted(dev.name()) + " provides it as " +
-                           std::string(name_of(it->type)));
-        }
+        if (s.role == Role::data_in) check_data_in(who, s);
       }
       im.inserts.push_back(
           {d,
@@ -231,7 +247,7 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   }
   for (std::size_t p = 0; p < im.processors.size(); ++p) {
     for (const BoundSlot& s : im.processors[p]->slots()) {
-      if (s.role == Role::data_in) {
+      if (s.role == Role::data_in && !im.projection_device[p]) {
         throw BuildError("processor " + quoted(im.processors[p]->module()) +
                          " declares data input " + quoted(s.field) +
                          ": processors read only the model");
@@ -475,8 +491,13 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
       info.stage = StepInfo::Stage::process;
       im.order.push_back({StepInfo::Stage::process, n - proc0});
       const auto& p = im.processors[n - proc0];
-      for (const BoundSlot& s : p->slots())
-        (s.role == Role::model_in ? info.reads : info.writes).push_back(s.field);
+      for (const BoundSlot& s : p->slots()) {
+        if (s.role == Role::data_in) {
+          info.reads.push_back("frame." + s.field);
+        } else {
+          (s.role == Role::model_in ? info.reads : info.writes).push_back(s.field);
+        }
+      }
       for (const std::string& f : p->extra_reads()) info.reads.push_back(f);
     }
     step_info_.push_back(std::move(info));
@@ -488,13 +509,16 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   for (auto& p : im.processors) {
     std::vector<std::size_t> slot_columns, extra_columns;
     std::vector<FieldType> extra_types;
-    for (const BoundSlot& s : p->slots())
-      slot_columns.push_back(fields_[field_index.at(s.field)].column);
+    for (const BoundSlot& s : p->slots()) {
+      slot_columns.push_back(s.role == Role::data_in ? SIZE_MAX
+                                                     : fields_[field_index.at(s.field)].column);
+    }
     for (const std::string& f : p->extra_reads()) {
       extra_columns.push_back(fields_[field_index.at(f)].column);
       extra_types.push_back(fields_[field_index.at(f)].type);
     }
     p->bind(std::move(slot_columns), std::move(extra_columns), std::move(extra_types));
+    p->reserve(options.active_capacity);
   }
   for (auto& st : im.inserts) {
     const auto& slots = st.node->slots();
@@ -566,8 +590,9 @@ void Pipeline::run_inserter(std::size_t index) {
   }
   const Device& dev = *impl_->devices[step.device];
   InsertContext ctx;
-  ctx.R_world_sensor = dev.T_world_sensor().rotation().cast<float>();
-  ctx.t_world_sensor = dev.T_world_sensor().translation().cast<float>();
+  const Eigen::Isometry3d pose = dev.pose_at(frame->stamp_s);
+  ctx.R_world_sensor = pose.rotation().cast<float>();
+  ctx.t_world_sensor = pose.translation().cast<float>();
   ctx.weight = dev.weight();
   ctx.stamp_s = frame->stamp_s;
   Staging& st = *step.staging;
@@ -628,6 +653,12 @@ void Pipeline::execute() {
         impl_->aggregators[s.index].node->finalize(*store_, executor_);
         break;
       case StepInfo::Stage::process:
+        if (const auto d = impl_->projection_device[s.index]) {
+          auto& node = static_cast<ProjectionNode&>(*impl_->processors[s.index]);
+          const std::optional<PointFrame>& f = impl_->frames[*d];
+          node.set_source(f ? &*f : nullptr,
+                          f ? impl_->devices[*d]->pose_at(f->stamp_s) : Eigen::Isometry3d{});
+        }
         impl_->processors[s.index]->run(*store_, grid_, executor_);
         break;
     }

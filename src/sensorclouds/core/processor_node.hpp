@@ -37,6 +37,11 @@ class ProcessorNode {
   virtual void bind(std::vector<std::size_t> slot_columns, std::vector<std::size_t> extra_columns,
                     std::vector<FieldType> extra_types) = 0;
   virtual void run(BlockStore& store, const Grid& grid, Executor& executor) = 0;
+  /// Called once at build, after bind(), with the active set's capacity.
+  virtual void reserve(std::size_t /*active_capacity*/) {}
+
+ protected:
+  void rename(std::string name) { module_ = std::move(name); }
 
  private:
   std::string module_;

@@ -123,6 +123,8 @@ class PointInput {
     using T = typename C::template slot_type<i>;
     return static_cast<const T*>(columns_[i])[index_];
   }
+  /// The point's number in its frame (row-major pixel index for images).
+  std::size_t index() const { return index_; }
 
   std::array<const void*, C::size> columns_{};
   std::size_t index_ = 0;
@@ -143,6 +145,9 @@ class PointOutput {
     iy_[index_] = axis_index(p_world.y(), *mapping_, 1);
     iz_[index_] = axis_index(p_world.z(), *mapping_, 2);
   }
+
+  /// After place(): the point is not inserted after all (counted as not placed).
+  void drop() { ix_[index_] = kNotPlaced; }
 
   template <FixedString Name, class V>
   void write(const V& value) {

@@ -1,11 +1,22 @@
-# sc_io: reading and writing point cloud files (PCD v0.7).
+# sc_io: reading and writing point cloud files (PCD v0.7, PLY), depth image sequences and frame
+# logs.
 add_library(sc_io
   pcd.cpp
   pcd_ascii.cpp
   pcd_binary.cpp
   pcd_cloud.cpp
   pcd_common.cpp
-  pcd_header.cpp)
+  pcd_header.cpp
+  ply.cpp
+  ply_ascii.cpp
+  ply_binary.cpp
+  ply_cloud.cpp
+  ply_header.cpp
+  depth_images.cpp
+  depth_images_png.cpp
+  depth_images_tiff.cpp
+  depth_images_xml.cpp
+  frame_log.cpp)
 target_include_directories(sc_io PUBLIC ${PROJECT_SOURCE_DIR}/src)
 
 # Debian's liblzf ships a CMake package; other systems may only have the bare library.
@@ -20,4 +31,6 @@ else()
   target_include_directories(sc_lzf INTERFACE ${SC_LZF_INCLUDE_DIR})
   set(SC_LZF_TARGET sc_lzf)
 endif()
-target_link_libraries(sc_io PRIVATE sc_flags ${SC_LZF_TARGET})
+find_package(TIFF REQUIRED)
+find_package(PNG REQUIRED)
+target_link_libraries(sc_io PRIVATE sc_flags ${SC_LZF_TARGET} TIFF::TIFF PNG::PNG)

@@ -37,7 +37,8 @@ struct Mean {
       const float c = static_cast<float>(shared.count);
       out = any ? Vec3f{s.sum.x / c, s.sum.y / c, s.sum.z / c} : out;
     } else {
-      out = any ? s.sum / static_cast<T>(shared.count) : out;  // a division, as PCL's VoxelGrid does
+      out =
+          any ? s.sum / static_cast<T>(shared.count) : out;  // a division, as PCL's VoxelGrid does
     }
   }
 };

@@ -1,0 +1,27 @@
+# sc_app: applications around the core: the simulated cell's devices, the module registry, YAML
+# applications, sources, the runner (real time, stepped, record and replay).
+find_package(yaml-cpp REQUIRED)
+find_package(fmt REQUIRED)
+find_package(Threads REQUIRED)
+
+# The demo's application, compiled in so the binary runs from any directory.
+set(SC_CELL_YAML ${PROJECT_SOURCE_DIR}/configs/cell.yaml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SC_CELL_YAML})
+file(READ ${SC_CELL_YAML} SC_CELL_YAML_TEXT)
+configure_file(embedded_cell.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp @ONLY)
+
+add_library(sc_app
+  application.cpp
+  cell_devices.cpp
+  config_error.cpp
+  cycle_report.cpp
+  model_snapshot.cpp
+  recorder.cpp
+  registry.cpp
+  runner.cpp
+  sources.cpp
+  yaml_reader.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp)
+target_include_directories(sc_app PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(sc_app PUBLIC sc_core sc_io sc_sim yaml-cpp fmt::fmt Threads::Threads
+                      PRIVATE sc_flags)

@@ -1,0 +1,622 @@
+#include "sensorclouds/app/application.hpp"
+
+#include <fmt/core.h>
+
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "sensorclouds/io/pcd.hpp"
+
+namespace sc::app {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+std::optional<FieldType> field_type_named(const std::string& s) {
+  for (FieldType t : {FieldType::f32, FieldType::f64, FieldType::i32, FieldType::u8, FieldType::u16,
+                      FieldType::u32, FieldType::vec3f}) {
+    if (name_of(t) == s) return t;
+  }
+  return std::nullopt;
+}
+
+FieldType parse_field_type(const YamlValue& v) {
+  const std::string s = v.as_string();
+  const auto t = field_type_named(s);
+  if (!t)
+    v.fail(
+        fmt::format("unknown field type '{}' (expected f32, f64, i32, u8, u16, u32 or vec3f)", s));
+  return *t;
+}
+
+FrameKind parse_kind(const YamlValue& v) {
+  const std::string s = v.as_string();
+  for (FrameKind k :
+       {FrameKind::points, FrameKind::depth_image, FrameKind::laser_scan, FrameKind::image}) {
+    if (name_of(k) == s) return k;
+  }
+  v.fail(fmt::format("unknown kind '{}' (expected points, depth_image, laser_scan or image)", s));
+}
+
+/// `{x: f32, rgb: vec3f}` or `[x, y, z]` (f32).
+std::vector<FieldDecl> parse_fields(const YamlValue& v) {
+  std::vector<FieldDecl> out;
+  if (v.is_map()) {
+    for (auto it = v.node().begin(); it != v.node().end(); ++it) {
+      const YamlValue type(it->second, v.file_ptr(), v.key() + "." + it->first.Scalar());
+      out.push_back({it->first.Scalar(), parse_field_type(type)});
+    }
+  } else {
+    for (const YamlValue& item : v.items()) out.push_back({item.as_string(), FieldType::f32});
+  }
+  std::set<std::string> seen;
+  for (const FieldDecl& f : out) {
+    if (!seen.insert(f.name).second) v.fail(fmt::format("field '{}' is listed twice", f.name));
+  }
+  if (out.empty()) v.fail("a device has at least one field");
+  return out;
+}
+
+PinholeIntrinsics parse_intrinsics(const YamlValue& v) {
+  const YamlMap m(v, {"width", "height", "fx", "fy", "cx", "cy"});
+  PinholeIntrinsics k;
+  k.width = static_cast<std::uint32_t>(m.at("width").as_int(1, 1 << 16));
+  k.height = static_cast<std::uint32_t>(m.at("height").as_int(1, 1 << 16));
+  k.fx = m.at("fx").as_double();
+  k.fy = m.at("fy").as_double();
+  k.cx = m.at("cx").as_double();
+  k.cy = m.at("cy").as_double();
+  if (!(k.fx > 0.0)) m.at("fx").fail("focal lengths must be positive");
+  if (!(k.fy > 0.0)) m.at("fy").fail("focal lengths must be positive");
+  return k;
+}
+
+double angle_param(const YamlMap& m, const std::string& name) {
+  const bool deg = m.has(name + "_deg"), rad = m.has(name + "_rad");
+  if (deg && rad) m.at(name + "_rad").fail(fmt::format("give {0}_deg or {0}_rad, not both", name));
+  if (rad) return m.at(name + "_rad").as_double();
+  return m.at(name + "_deg").as_double() * kDeg;
+}
+
+LaserGeometry parse_laser(const YamlValue& v) {
+  const YamlMap m(v, {"angle_min_deg", "angle_min_rad", "angle_increment_deg",
+                      "angle_increment_rad", "beams", "range_min", "range_max"});
+  LaserGeometry g;
+  g.angle_min_rad = angle_param(m, "angle_min");
+  g.angle_increment_rad = angle_param(m, "angle_increment");
+  g.beams = static_cast<std::uint32_t>(m.at("beams").as_int(1, 1 << 20));
+  g.range_min_m = m.number("range_min", 0.0);
+  g.range_max_m = m.number("range_max", 0.0);
+  if (!(g.angle_increment_rad > 0.0)) v.fail("the angle increment must be positive");
+  if (g.range_max_m > 0.0 && !(g.range_max_m > g.range_min_m))
+    m.at("range_max").fail("range_max must be greater than range_min");
+  return g;
+}
+
+Eigen::Isometry3d parse_pose_matrix(const YamlValue& v) {
+  const std::vector<double> m = v.as_doubles(12);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 4; ++c) T.matrix()(r, c) = m[static_cast<std::size_t>(4 * r + c)];
+  }
+  return T;
+}
+
+/// position + rpy_deg (roll about x, then pitch about y, then yaw about z, all in the parent
+/// frame) or quaternion [w, x, y, z].
+Eigen::Isometry3d parse_offset(const YamlMap& m) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  if (const auto p = m.find("position")) {
+    const std::vector<double> xyz = p->as_doubles(3);
+    T.translation() = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+  }
+  const auto rpy = m.find("rpy_deg");
+  const auto q = m.find("quaternion");
+  if (rpy && q) q->fail("give rpy_deg or quaternion, not both");
+  if (rpy) {
+    const std::vector<double> a = rpy->as_doubles(3);
+    T.linear() = (Eigen::AngleAxisd(a[2] * kDeg, Eigen::Vector3d::UnitZ()) *
+                  Eigen::AngleAxisd(a[1] * kDeg, Eigen::Vector3d::UnitY()) *
+                  Eigen::AngleAxisd(a[0] * kDeg, Eigen::Vector3d::UnitX()))
+                     .toRotationMatrix();
+  }
+  if (q) {
+    const std::vector<double> w = q->as_doubles(4);
+    Eigen::Quaterniond quat(w[0], w[1], w[2], w[3]);
+    if (!(quat.norm() > 1e-6)) q->fail("the quaternion has zero length");
+    T.linear() = quat.normalized().toRotationMatrix();
+  }
+  return T;
+}
+
+std::string fmt_vec(const Eigen::Vector3d& v) {
+  return fmt::format("({:.3f}, {:.3f}, {:.3f})", v.x(), v.y(), v.z());
+}
+
+std::string fields_text(std::span<const FieldDecl> fields) {
+  std::string s;
+  for (const FieldDecl& f : fields) {
+    if (!s.empty()) s.append(", ");
+    s.append(fmt::format("{} {}", f.name, name_of(f.type)));
+  }
+  return s;
+}
+
+std::string read_text(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw io::FileError(file, "cannot open the file");
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) throw io::FileError(file, "cannot read the file");
+  return s.str();
+}
+
+/// The arm's frames a device can be mounted on: base, link1..link5, flange (link6), tool.
+std::optional<int> link_index(const std::string& name) {
+  if (name == "base") return 0;
+  if (name == "flange" || name == "link6") return 6;
+  if (name == "tool") return 7;
+  if (name.size() == 5 && name.starts_with("link") && name[4] >= '1' && name[4] <= '5')
+    return name[4] - '0';
+  return std::nullopt;
+}
+
+}  // namespace
+
+// Everything the loader needs while it reads one file.
+struct Application::Loader {
+  Loader(Application& a, const LoadOptions& o, std::filesystem::path base, const ModuleRegistry& r)
+      : app(a), options(o), base_dir(std::move(base)), registry(r) {}
+
+  Application& app;
+  const LoadOptions& options;
+  std::filesystem::path base_dir;
+  const ModuleRegistry& registry;
+  std::uint64_t seed = 1;
+  std::shared_ptr<const io::FrameLogReader> replay_log;
+  std::map<std::string, SourceGeometry> replay_geometry;
+  std::filesystem::path replay_geometry_dir;
+  std::set<std::string> sim_used;
+  std::size_t active_capacity = 0;  // the default capacity of export buffers
+
+  std::filesystem::path input_path(const std::string& p) const {
+    const std::filesystem::path path(p);
+    return path.is_absolute() ? path : base_dir / path;
+  }
+
+  CellDevices& cell() {
+    if (!app.cell_devices_) {
+      app.robot_cell_ = std::make_unique<sim::RobotCell>();
+      app.cell_devices_ = std::make_unique<CellDevices>(*app.robot_cell_, seed);
+    }
+    return *app.cell_devices_;
+  }
+
+  const SourceGeometry& log_geometry(const std::filesystem::path& dir, const std::string& device,
+                                     const YamlValue& where) {
+    if (replay_geometry_dir != dir) {
+      try {
+        replay_geometry = read_log_devices(dir);
+        replay_log = std::make_shared<const io::FrameLogReader>(dir);
+      } catch (const ConfigError&) {
+        throw;
+      } catch (const std::exception& e) {
+        where.fail(e.what());
+      }
+      replay_geometry_dir = dir;
+    }
+    const auto it = replay_geometry.find(device);
+    if (it == replay_geometry.end())
+      where.fail(fmt::format("the frame log {} holds no device '{}'", dir.string(), device));
+    return it->second;
+  }
+
+  void grid_and_options(const YamlMap& root) {
+    GridConfig grid;
+    std::optional<YamlValue> grid_value = root.find("grid");
+    if (grid_value) {
+      const YamlMap g(*grid_value, {"voxels", "resolution", "origin"});
+      grid.voxels_per_axis = static_cast<int>(g.integer("voxels", 256, 8, 4096));
+      grid.resolution_m = g.number("resolution", 0.025);
+      if (!(grid.resolution_m > 0.0)) g.at("resolution").fail("the resolution must be positive");
+      if (const auto o = g.find("origin")) {
+        if (o->is_sequence()) {
+          const std::vector<double> c = o->as_doubles(3);
+          grid.origin = Origin::at({c[0], c[1], c[2]});
+        } else {
+          const std::string s = o->as_string();
+          if (s == "center") {
+            grid.origin = Origin::center();
+          } else if (s == "corner") {
+            grid.origin = Origin::corner();
+          } else {
+            o->fail(fmt::format("expected center, corner or [x, y, z], got '{}'", s));
+          }
+        }
+      }
+    }
+    PipelineOptions po;
+    po.block_capacity = 32768;
+    po.active_capacity = 262144;
+    if (const auto o = root.find("options")) {
+      const YamlMap m(*o, {"threads", "block_capacity", "active_capacity", "rate", "seed"});
+      po.threads = static_cast<int>(m.integer("threads", po.threads, 1, 256));
+      po.block_capacity = static_cast<std::size_t>(
+          m.integer("block_capacity", static_cast<std::int64_t>(po.block_capacity), 1, 1 << 24));
+      po.active_capacity = static_cast<std::size_t>(
+          m.integer("active_capacity", static_cast<std::int64_t>(po.active_capacity), 1, 1 << 28));
+      app.rate_hz_ = m.number("rate", 30.0);
+      if (!(app.rate_hz_ > 0.0)) m.at("rate").fail("the rate must be positive");
+      seed = static_cast<std::uint64_t>(m.integer("seed", 1, 0, INT64_MAX));
+    }
+    if (options.threads) po.threads = *options.threads;
+    active_capacity = po.active_capacity;
+    if (options.seed) seed = *options.seed;
+    try {
+      app.cloud_ = std::make_unique<SensorCloud>(grid, po);
+    } catch (const std::invalid_argument& e) {
+      (grid_value ? *grid_value : root.value()).fail(e.what());
+    }
+  }
+
+  void device(const YamlValue& entry) {
+    const YamlMap m(entry, {"name", "kind", "fields", "source", "mount", "intrinsics", "laser",
+                            "weight", "inserters"});
+    const YamlValue source_value = m.at("source");
+    const YamlMap source(source_value,
+                         {"sim", "replay", "pcd", "ply", "depth_sequence", "rate", "loop"});
+    std::vector<std::string> which;
+    for (const char* k : {"sim", "replay", "pcd", "ply", "depth_sequence"}) {
+      if (source.has(k)) which.emplace_back(k);
+    }
+    if (which.size() != 1) {
+      source_value.fail("expected exactly one of sim, replay, pcd, ply, depth_sequence");
+    }
+    const std::string kind = which.front();
+    const YamlValue what = source.at(kind);
+    const double rate = source.number("rate", kind == "pcd" || kind == "ply" ? 10.0 : 30.0);
+    if (!(rate > 0.0)) source.at("rate").fail("the rate must be positive");
+    const bool loop = source.flag("loop", true);
+
+    AppDevice d;
+    std::optional<SourceGeometry> geometry;  // null for the simulated cell's own devices
+    const std::optional<YamlValue> name_value = m.find("name");
+    std::string name = name_value ? name_value->as_string() : std::string();
+
+    if (!options.replay_dir.empty() || kind == "replay") {
+      const std::filesystem::path dir =
+          options.replay_dir.empty() ? input_path(what.as_string()) : options.replay_dir;
+      if (name.empty() && kind == "sim") name = what.as_string();
+      if (name.empty()) m.at("name").fail("missing key 'name'");
+      const SourceGeometry& g = log_geometry(dir, name, name_value ? *name_value : entry);
+      geometry = g;
+      d.source = std::make_unique<ReplaySource>(replay_log, name, g);
+    } else if (kind == "sim") {
+      const std::string sensor = what.as_string();
+      CellDevices& c = cell();
+      Device* dev = sensor == "rgbd"      ? &c.rgbd()
+                    : sensor == "laser"   ? &c.laser()
+                    : sensor == "thermal" ? &c.thermal()
+                                          : nullptr;
+      if (dev == nullptr)
+        what.fail(
+            fmt::format("unknown simulated sensor '{}' (expected rgbd, laser or thermal)", sensor));
+      if (!sim_used.insert(sensor).second)
+        what.fail(fmt::format("the simulated sensor '{}' feeds two devices", sensor));
+      if (!name.empty() && name != sensor) {
+        name_value->fail(fmt::format(
+            "a simulated sensor keeps its own name: '{}' (leave the name out or write it so)",
+            sensor));
+      }
+      name = sensor;
+      for (const char* k : {"intrinsics", "laser"}) {
+        if (const auto v = m.find(k))
+          v->fail("taken from the simulated cell (its renders use their own); remove this key");
+      }
+      if (const auto v = m.find("kind"); v && parse_kind(*v) != dev->kind())
+        v->fail(fmt::format("the simulated {} delivers {} frames", sensor, name_of(dev->kind())));
+      if (const auto v = m.find("fields")) {
+        const std::vector<FieldDecl> f = parse_fields(*v);
+        bool same = f.size() == dev->fields().size();
+        for (std::size_t i = 0; same && i < f.size(); ++i)
+          same = f[i].name == dev->fields()[i].name && f[i].type == dev->fields()[i].type;
+        if (!same)
+          v->fail(fmt::format("the simulated {} delivers {}", sensor, fields_text(dev->fields())));
+      }
+      d.device = dev;
+      d.simulated = true;
+      d.source = std::make_unique<SimSource>(c, *dev);
+    } else {
+      if (name.empty()) m.at("name").fail("missing key 'name'");
+      try {
+        if (kind == "pcd" || kind == "ply") {
+          std::vector<std::filesystem::path> files;
+          for (const std::string& f : what.as_strings()) files.push_back(input_path(f));
+          if (files.empty()) what.fail("expected at least one file");
+          auto s = std::make_unique<CloudFilesSource>(
+              kind == "pcd" ? CloudFilesSource::Format::pcd : CloudFilesSource::Format::ply,
+              std::move(files), rate, loop);
+          geometry = s->geometry();
+          d.source = std::move(s);
+        } else {
+          std::optional<PinholeIntrinsics> k;
+          if (const auto v = m.find("intrinsics")) k = parse_intrinsics(*v);
+          auto s =
+              std::make_unique<DepthSequenceSource>(input_path(what.as_string()), rate, loop, k);
+          geometry = s->geometry();
+          d.source = std::move(s);
+        }
+      } catch (const ConfigError&) {
+        throw;
+      } catch (const std::exception& e) {
+        what.fail(e.what());
+      }
+    }
+
+    if (geometry) {
+      // A device of our own: what the file states, else what the source says.
+      std::vector<FieldDecl> fields = geometry->fields;
+      if (const auto v = m.find("fields")) {
+        fields = parse_fields(*v);
+        for (const FieldDecl& f : fields) {
+          const auto it = std::find_if(geometry->fields.begin(), geometry->fields.end(),
+                                       [&](const FieldDecl& g) { return g.name == f.name; });
+          if (it == geometry->fields.end() || it->type != f.type) {
+            v->fail(fmt::format("the source delivers {} (no {} {})", fields_text(geometry->fields),
+                                f.name, name_of(f.type)));
+          }
+        }
+      }
+      auto dev = std::make_unique<Device>(
+          name, fields, geometry->T_world_sensor.value_or(Eigen::Isometry3d::Identity()));
+      dev->set_kind(geometry->kind);
+      if (const auto v = m.find("kind")) dev->set_kind(parse_kind(*v));
+      if (geometry->intrinsics) dev->set_intrinsics(*geometry->intrinsics);
+      if (const auto v = m.find("intrinsics")) dev->set_intrinsics(parse_intrinsics(*v));
+      if (geometry->laser) dev->set_laser(*geometry->laser);
+      if (const auto v = m.find("laser")) dev->set_laser(parse_laser(*v));
+      d.device = dev.get();
+      app.owned_devices_.push_back(std::move(dev));
+    }
+    Device& dev = *d.device;
+
+    d.mount = fmt::format("fixed at {}", fmt_vec(dev.T_world_sensor().translation()));
+    if (const auto mv = m.find("mount")) {
+      const YamlMap mount(*mv, {"position", "rpy_deg", "quaternion", "link"});
+      const Eigen::Isometry3d offset = parse_offset(mount);
+      if (const auto link = mount.find("link")) {
+        const std::string link_name = link->as_string();
+        const auto index = link_index(link_name);
+        if (!index) {
+          link->fail(fmt::format(
+              "unknown link '{}' (expected base, link1 .. link5, flange or tool)", link_name));
+        }
+        if (!app.arm_) app.arm_ = std::make_unique<sim::Arm>();
+        const sim::Arm* arm = app.arm_.get();
+        const int i = *index;
+        dev.set_pose_source([arm, i, offset](double t) -> Eigen::Isometry3d {
+          if (i == 7) return arm->T_world_tool(arm->joint_angles(t)) * offset;
+          return arm->link_poses(t)[static_cast<std::size_t>(i)] * offset;
+        });
+        d.mount =
+            fmt::format("on the arm's {}, offset {}", link_name, fmt_vec(offset.translation()));
+      } else {
+        dev.set_pose(offset);
+        d.mount = fmt::format("fixed at {}", fmt_vec(offset.translation()));
+      }
+    }
+    if (const auto w = m.find("weight")) {
+      const float weight = w->as_float();
+      if (!(weight > 0.0f)) w->fail("the weight must be positive");
+      dev.set_weight(weight);
+    }
+    const YamlValue inserters = m.at("inserters");
+    const std::vector<YamlValue> items = inserters.items();
+    if (items.empty()) inserters.fail("a device needs at least one inserter");
+    for (const YamlValue& item : items) registry.make_inserter(item, dev);
+    app.cloud_->add_device(dev);
+    app.devices_.push_back(std::move(d));
+  }
+
+  void outputs(const YamlMap& root) {
+    const auto o = root.find("outputs");
+    if (!o) return;
+    const YamlMap m(*o, {"events", "exports"});
+    if (const auto e = m.find("events")) app.outputs_.events = e->as_string();
+    const auto exports = m.find("exports");
+    if (!exports) return;
+    const Pipeline& p = app.cloud_->pipeline();
+    for (const YamlValue& item : exports->items()) {
+      const YamlMap x(item, {"path", "every", "fields", "select", "from", "format"});
+      ExportOutput out;
+      out.path = x.at("path").as_string();
+      const std::string ext = std::filesystem::path(out.path).extension().string();
+      const std::string format = x.text("format", ext == ".ply" ? "ply" : "pcd");
+      if (format == "ply") {
+        out.format = ExportOutput::Format::ply;
+      } else if (format != "pcd") {
+        x.at("format").fail(fmt::format("expected pcd or ply, got '{}'", format));
+      }
+      out.every_s = x.number("every", 1.0);
+      if (!(out.every_s >= 0.0)) x.at("every").fail("every must not be negative");
+      out.from = x.text("from", "");
+      out.select = x.text("select", "");
+      if (!out.from.empty()) {
+        if (x.has("fields") || x.has("select"))
+          x.at("from").fail("an export processor's buffer has its own fields and selection");
+        bool found = false;
+        for (const NamedExport& n : app.exports_) found = found || n.name == out.from;
+        if (!found) x.at("from").fail(fmt::format("no export processor is named '{}'", out.from));
+      }
+      out.fields = x.texts("fields", {});
+      for (std::size_t i = 0; i < out.fields.size(); ++i) {
+        if (p.field(out.fields[i]) == nullptr)
+          x.at("fields").fail(fmt::format("the model has no field '{}'", out.fields[i]));
+      }
+      if (!out.select.empty()) {
+        const FieldInfo* f = p.field(out.select);
+        if (f == nullptr || f->type != FieldType::u8)
+          x.at("select").fail(fmt::format("the model has no u8 field '{}'", out.select));
+      }
+      app.outputs_.exports.push_back(std::move(out));
+    }
+  }
+
+  void load(const YamlValue& root_value) {
+    if (root_value.node().IsNull()) root_value.fail("the file is empty");
+    const YamlMap root(
+        root_value, {"name", "grid", "options", "devices", "aggregators", "processors", "outputs"});
+    grid_and_options(root);
+    const YamlValue devices = root.at("devices");
+    const std::vector<YamlValue> items = devices.items();
+    if (items.empty()) devices.fail("an application needs at least one device");
+    for (const YamlValue& item : items) device(item);
+    app.cloud_->complete_device_registration();
+    if (const auto a = root.find("aggregators")) {
+      for (const YamlValue& item : a->items()) registry.make_aggregator(item, *app.cloud_);
+    }
+    if (const auto p = root.find("processors")) {
+      ProcessorContext context{*app.cloud_, app.exports_, active_capacity};
+      for (const YamlValue& item : p->items()) registry.make_processor(item, context);
+    }
+    try {
+      app.cloud_->build_pipeline();
+    } catch (const BuildError& e) {
+      throw ConfigError(app.file_, fmt::format("the pipeline cannot be built: {}", e.what()));
+    }
+    outputs(root);
+  }
+};
+
+Application::~Application() = default;
+
+std::unique_ptr<Application> Application::load_file(const std::filesystem::path& file,
+                                                    const LoadOptions& options) {
+  std::string text;
+  try {
+    text = read_text(file);
+  } catch (const io::FileError&) {
+    throw ConfigError(file.string(), "cannot read the file");
+  }
+  return load_text(std::move(text), file.string(), file.parent_path(), options);
+}
+
+std::unique_ptr<Application> Application::load_text(std::string text, std::string file,
+                                                    std::filesystem::path base_dir,
+                                                    const LoadOptions& options) {
+  std::unique_ptr<Application> app(new Application());
+  app->file_ = std::move(file);
+  app->text_ = std::move(text);
+  Loader loader(*app, options, std::move(base_dir),
+                options.registry != nullptr ? *options.registry : ModuleRegistry::builtin());
+  loader.load(YamlValue::parse(app->text_, app->file_));
+  return app;
+}
+
+std::string Application::describe() const {
+  std::string s = fmt::format("application: {}\n", file_);
+  s.append(fmt::format("cycle rate: {:g} Hz\n", rate_hz_));
+  s.append("devices:\n");
+  for (const AppDevice& d : devices_) {
+    const Device& dev = *d.device;
+    s.append(fmt::format("  {}  {}  fields {}\n", dev.name(), name_of(dev.kind()),
+                         fields_text(dev.fields())));
+    if (dev.intrinsics()) {
+      const PinholeIntrinsics& k = *dev.intrinsics();
+      s.append(fmt::format("    intrinsics {} x {}, fx {:g} fy {:g} cx {:g} cy {:g}\n", k.width,
+                           k.height, k.fx, k.fy, k.cx, k.cy));
+    }
+    if (dev.laser()) {
+      const LaserGeometry& g = *dev.laser();
+      s.append(fmt::format("    laser {} beams from {:g} deg every {:g} deg, range {:g}-{:g} m\n",
+                           g.beams, g.angle_min_rad / kDeg, g.angle_increment_rad / kDeg,
+                           g.range_min_m, g.range_max_m));
+    }
+    s.append(fmt::format("    source: {}\n", d.source->describe()));
+    s.append(fmt::format("    mount: {}\n", d.mount));
+    std::string ins;
+    for (const auto& n : dev.inserters()) ins.append(ins.empty() ? "" : ", ").append(n->module());
+    for (const auto& n : dev.projections()) ins.append(ins.empty() ? "" : ", ").append(n->module());
+    s.append(fmt::format("    inserters: {}\n", ins));
+  }
+  s.append(cloud_->pipeline().describe());
+  if (!outputs_.events.empty() || !outputs_.exports.empty()) {
+    s.append("outputs:\n");
+    if (!outputs_.events.empty())
+      s.append(fmt::format("  events (JSON lines) -> {}\n", outputs_.events.string()));
+    for (const ExportOutput& x : outputs_.exports) {
+      std::string f;
+      for (const std::string& n : x.fields) f.append(f.empty() ? "" : ", ").append(n);
+      s.append(fmt::format("  every {:g} s: {} -> {}{}{}\n", x.every_s,
+                           x.from.empty() ? "active voxels" : "export " + x.from, x.path,
+                           f.empty() ? "" : " (" + f + ")",
+                           x.select.empty() ? "" : " where " + x.select));
+    }
+  }
+  return s;
+}
+
+// --- the recorded devices -------------------------------------------------------------------
+
+std::string log_devices_yaml(const Application& app) {
+  std::string s = "# The devices of this recording as the model saw them.\ndevices:\n";
+  for (const AppDevice& d : app.devices()) {
+    const Device& dev = *d.device;
+    s.append(
+        fmt::format("  - name: {}\n    kind: {}\n    fields: {{", dev.name(), name_of(dev.kind())));
+    for (std::size_t i = 0; i < dev.fields().size(); ++i) {
+      s.append(fmt::format("{}{}: {}", i == 0 ? "" : ", ", dev.fields()[i].name,
+                           name_of(dev.fields()[i].type)));
+    }
+    s.append("}\n");
+    if (dev.intrinsics()) {
+      const PinholeIntrinsics& k = *dev.intrinsics();
+      s.append(
+          fmt::format("    intrinsics: {{width: {}, height: {}, fx: {}, fy: {}, cx: {}, cy: {}}}\n",
+                      k.width, k.height, k.fx, k.fy, k.cx, k.cy));
+    }
+    if (dev.laser()) {
+      const LaserGeometry& g = *dev.laser();
+      s.append(fmt::format(
+          "    laser: {{angle_min_rad: {}, angle_increment_rad: {}, beams: {}, range_min: {}, "
+          "range_max: {}}}\n",
+          g.angle_min_rad, g.angle_increment_rad, g.beams, g.range_min_m, g.range_max_m));
+    }
+    s.append("    pose: [");
+    const Eigen::Matrix4d& T = dev.T_world_sensor().matrix();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) s.append(fmt::format("{}{}", r + c == 0 ? "" : ", ", T(r, c)));
+    }
+    s.append("]\n");
+  }
+  return s;
+}
+
+std::map<std::string, SourceGeometry> read_log_devices(const std::filesystem::path& dir) {
+  const std::filesystem::path file = dir / "devices.yaml";
+  std::string text;
+  try {
+    text = read_text(file);
+  } catch (const io::FileError&) {
+    throw ConfigError(file.string(), "cannot read the file (is this a recording folder?)");
+  }
+  const YamlValue root = YamlValue::parse(text, file.string());
+  const YamlMap m(root, {"devices"});
+  std::map<std::string, SourceGeometry> out;
+  for (const YamlValue& item : m.at("devices").items()) {
+    const YamlMap d(item, {"name", "kind", "fields", "intrinsics", "laser", "pose"});
+    SourceGeometry g;
+    g.kind = parse_kind(d.at("kind"));
+    g.fields = parse_fields(d.at("fields"));
+    if (const auto k = d.find("intrinsics")) g.intrinsics = parse_intrinsics(*k);
+    if (const auto l = d.find("laser")) g.laser = parse_laser(*l);
+    g.T_world_sensor = parse_pose_matrix(d.at("pose"));
+    out[d.at("name").as_string()] = std::move(g);
+  }
+  return out;
+}
+
+}  // namespace sc::app

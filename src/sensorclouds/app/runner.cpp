@@ -1,0 +1,224 @@
+#include "sensorclouds/app/runner.hpp"
+
+#include <fmt/core.h>
+
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "sensorclouds/app/model_snapshot.hpp"
+#include "sensorclouds/app/recorder.hpp"
+
+namespace sc::app {
+namespace {
+
+using Seconds = std::chrono::duration<double>;
+using SteadyClock = std::chrono::steady_clock;
+
+SteadyClock::time_point at(SteadyClock::time_point start, double t_s) {
+  return start + std::chrono::duration_cast<SteadyClock::duration>(Seconds(t_s));
+}
+
+bool stopped(const std::atomic<bool>* stop) {
+  return stop != nullptr && stop->load(std::memory_order_relaxed);
+}
+
+// Sleeps until `when`, waking at least every 20 ms to look at the flags.
+bool sleep_until(SteadyClock::time_point when, const std::atomic<bool>& halt,
+                 const std::atomic<bool>* stop) {
+  for (;;) {
+    if (halt.load(std::memory_order_relaxed) || stopped(stop)) return false;
+    const auto now = SteadyClock::now();
+    if (now >= when) return true;
+    std::this_thread::sleep_until(std::min(when, now + std::chrono::milliseconds(20)));
+  }
+}
+
+// The outputs of every cycle: events, periodic exports, the recording.
+class CycleOutputs {
+ public:
+  CycleOutputs(const Application& app, const std::filesystem::path& events_override,
+               const std::filesystem::path& record_dir) {
+    const std::filesystem::path events =
+        events_override.empty() ? app.outputs().events : events_override;
+    if (!events.empty()) events_ = std::make_unique<EventsWriter>(events);
+    if (!record_dir.empty()) recorder_ = std::make_unique<Recorder>(record_dir, app);
+    next_export_.assign(app.outputs().exports.size(), 0.0);
+  }
+
+  void after_cycle(const Application& app, const CycleReport& report, double wall_s) {
+    if (recorder_) recorder_->record(app, report, wall_s);
+    if (events_) events_->write(report, app.pipeline());
+    const auto& exports = app.outputs().exports;
+    for (std::size_t i = 0; i < exports.size(); ++i) {
+      if (report.stamp_s() + 1e-9 < next_export_[i]) continue;
+      write_export(app, exports[i], report.cycle());
+      next_export_[i] = report.stamp_s() + exports[i].every_s;
+    }
+  }
+
+  void close() {
+    if (recorder_) recorder_->close();
+    events_.reset();
+  }
+
+ private:
+  std::unique_ptr<EventsWriter> events_;
+  std::unique_ptr<Recorder> recorder_;
+  std::vector<double> next_export_;
+};
+
+void fill_frames(const CycleReport& report, RunSummary& s) {
+  s.frames.clear();
+  for (const DeviceCycle& d : report.devices()) s.frames.emplace_back(d.name, d.frames_total);
+}
+
+}  // namespace
+
+RunSummary run(Application& app, const RunOptions& options) {
+  const double rate = options.rate_hz > 0.0 ? options.rate_hz : app.rate_hz();
+  CycleOutputs outputs(app, options.events, options.record_dir);
+  CycleReport report(app);
+  RunSummary summary;
+
+  std::atomic<bool> halt{false};
+  std::mutex error_mutex;
+  std::exception_ptr error;
+  std::vector<std::thread> producers;
+  const auto start = SteadyClock::now();
+  if (!options.stepped) {
+    for (AppDevice& d : app.devices()) {
+      producers.emplace_back([&, source = d.source.get(), device = d.device] {
+        try {
+          for (;;) {
+            const std::optional<double> due = source->next_time();
+            if (!due || !sleep_until(at(start, *due), halt, options.stop)) return;
+            source->publish_next(*device);
+            const double now = Seconds(SteadyClock::now() - start).count();
+            if (now > *due + 0.5) source->skip_to(now);  // far behind: drop what is stale
+          }
+        } catch (...) {
+          std::lock_guard lock(error_mutex);
+          if (!error) error = std::current_exception();
+          halt = true;
+        }
+      });
+    }
+  }
+  const auto stop_producers = [&] {
+    halt = true;
+    for (std::thread& t : producers) t.join();
+    producers.clear();
+  };
+
+  try {
+    auto last_second = start;
+    std::uint64_t cycles_at_second = 0;
+    for (std::uint64_t k = 0;; ++k) {
+      if (stopped(options.stop) || halt) break;
+      if (options.max_cycles > 0 && summary.cycles >= options.max_cycles) break;
+      double t = static_cast<double>(k) / rate;
+      if (options.duration_s > 0.0 && t >= options.duration_s) break;
+      if (options.stepped) {
+        for (AppDevice& d : app.devices()) d.source->publish_due(*d.device, t);
+      } else {
+        if (!sleep_until(at(start, t), halt, options.stop)) break;
+        const double now = Seconds(SteadyClock::now() - start).count();
+        if (now - t >= 1.0 / rate) {
+          // A period or more late: count it, and skip the cycles that can no longer run.
+          ++summary.late_cycles;
+          k = static_cast<std::uint64_t>(std::floor(now * rate));
+          t = static_cast<double>(k) / rate;
+        }
+      }
+      app.pipeline().execute();
+      ++summary.cycles;
+      summary.sim_s = t;
+      report.update(app, t);
+      outputs.after_cycle(app, report, Seconds(SteadyClock::now() - start).count());
+      if (options.on_cycle) options.on_cycle(app, report);
+      const auto now = SteadyClock::now();
+      if (options.on_second && now - last_second >= std::chrono::seconds(1)) {
+        const double hz = static_cast<double>(summary.cycles - cycles_at_second) /
+                          Seconds(now - last_second).count();
+        options.on_second(app, report, hz);
+        last_second = now;
+        cycles_at_second = summary.cycles;
+      }
+    }
+  } catch (...) {
+    stop_producers();
+    throw;
+  }
+  stop_producers();
+  if (error) std::rethrow_exception(error);
+  outputs.close();
+  summary.wall_s = Seconds(SteadyClock::now() - start).count();
+  fill_frames(report, summary);
+  return summary;
+}
+
+std::unique_ptr<Application> load_recording(const std::filesystem::path& dir,
+                                            const LoadOptions& options) {
+  LoadOptions o = options;
+  o.replay_dir = dir;
+  return Application::load_file(dir / "app.yaml", o);
+}
+
+RunSummary replay(Application& app, const std::filesystem::path& dir,
+                  const ReplayOptions& options) {
+  const std::vector<RecordedCycle> cycles = read_cycles(dir);
+  std::map<std::string, std::pair<ReplaySource*, Device*>> devices;
+  for (AppDevice& d : app.devices()) {
+    auto* source = dynamic_cast<ReplaySource*>(d.source.get());
+    if (source == nullptr)
+      throw std::invalid_argument("replay needs an application loaded with load_recording()");
+    devices[d.device->name()] = {source, d.device};
+  }
+  CycleOutputs outputs(app, options.events, {});
+  CycleReport report(app);
+  RunSummary summary;
+  const std::atomic<bool> never{false};
+  const auto start = SteadyClock::now();
+  auto last_second = start;
+  std::uint64_t cycles_at_second = 0;
+  for (const RecordedCycle& c : cycles) {
+    if (stopped(options.stop)) break;
+    if (!options.fast && !sleep_until(at(start, c.wall_s), never, options.stop)) break;
+    for (const auto& [name, sequence] : c.frames) {
+      const auto it = devices.find(name);
+      if (it == devices.end()) {
+        throw io::FileError(dir / "cycles.csv",
+                            fmt::format("cycle {} took a frame of device '{}', which the "
+                                        "application does not have",
+                                        c.cycle, name));
+      }
+      it->second.first->publish_sequence(*it->second.second, sequence);
+    }
+    app.pipeline().execute();
+    ++summary.cycles;
+    summary.sim_s = c.stamp_s;
+    report.update(app, c.stamp_s);
+    outputs.after_cycle(app, report, Seconds(SteadyClock::now() - start).count());
+    if (options.on_cycle) options.on_cycle(app, report);
+    const auto now = SteadyClock::now();
+    if (options.on_progress &&
+        (now - last_second >= std::chrono::seconds(1) || summary.cycles == cycles.size())) {
+      const double hz = static_cast<double>(summary.cycles - cycles_at_second) /
+                        std::max(1e-9, Seconds(now - last_second).count());
+      options.on_progress(app, report, summary.cycles, cycles.size(), hz);
+      last_second = now;
+      cycles_at_second = summary.cycles;
+    }
+  }
+  outputs.close();
+  summary.wall_s = Seconds(SteadyClock::now() - start).count();
+  fill_frames(report, summary);
+  return summary;
+}
+
+}  // namespace sc::app

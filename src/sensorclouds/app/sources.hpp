@@ -1,0 +1,148 @@
+// Where a device's frames come from: the simulated cell, a recorded frame log, a sequence of
+// point cloud files (PCD, PLY) or of depth images. A source fills the device's frame_to_fill()
+// and publish()es it, so it can run on its own producer thread.
+//
+// Every source has a timeline: frame j is due at a time (seconds since the run's start) that
+// next_time() tells. A stepped run publishes what is due at each cycle's time; a real-time
+// producer sleeps until each frame is due and skips frames it is too late for.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sensorclouds/app/cell_devices.hpp"
+#include "sensorclouds/core/device.hpp"
+#include "sensorclouds/io/frame_log.hpp"
+
+namespace sc::app {
+
+class Source {
+ public:
+  virtual ~Source() = default;
+  /// One line for describe(), e.g. "sim rgbd at 30 Hz".
+  virtual std::string describe() const = 0;
+  /// When the next frame is due, or nullopt once the source has no more frames.
+  virtual std::optional<double> next_time() const = 0;
+  /// Fills and publishes the next frame, then advances.
+  virtual void publish_next(Device& device) = 0;
+  /// Stepped runs: publishes every frame due at or before t (the newest replaces the others).
+  virtual void publish_due(Device& device, double t);
+  /// Real-time producers that fell behind: frames due before t are skipped.
+  virtual void skip_to(double t) = 0;
+};
+
+/// Frames at j / rate: the index of the newest frame due at t is floor(t * rate + 1e-9), as
+/// CellDevices::publish_due counts.
+std::uint64_t frames_due(double t, double rate_hz);
+
+/// One of the simulated cell's sensors; the device is CellDevices' own.
+class SimSource final : public Source {
+ public:
+  SimSource(CellDevices& cell, Device& device);
+  std::string describe() const override;
+  std::optional<double> next_time() const override;
+  void publish_next(Device& device) override;
+  void publish_due(Device& device, double t) override;
+  void skip_to(double t) override;
+
+ private:
+  CellDevices& cell_;
+  double rate_hz_;
+  std::uint64_t next_ = 0;
+};
+
+/// What a file sequence or a log says about its device.
+struct SourceGeometry {
+  FrameKind kind = FrameKind::points;
+  std::vector<FieldDecl> fields;
+  std::optional<PinholeIntrinsics> intrinsics;
+  std::optional<LaserGeometry> laser;
+  std::optional<Eigen::Isometry3d> T_world_sensor;
+};
+
+/// Point clouds from PCD or PLY files, frame j = file j % n at j / rate (once through unless
+/// looping). Every file is read and checked at construction; their fields (those a model field
+/// can hold: F4, F8, I4, U1, U2, U4, and F4 with COUNT 3 as vec3f) must agree.
+class CloudFilesSource final : public Source {
+ public:
+  enum class Format { pcd, ply };
+  CloudFilesSource(Format format, std::vector<std::filesystem::path> files, double rate_hz,
+                   bool loop);
+  const SourceGeometry& geometry() const { return geometry_; }
+  std::string describe() const override;
+  std::optional<double> next_time() const override;
+  void publish_next(Device& device) override;
+  void skip_to(double t) override;
+
+ private:
+  struct Cloud {
+    std::uint32_t width = 0, height = 0;
+    std::vector<std::vector<std::byte>> columns;  // parallel to geometry_.fields
+  };
+  Format format_;
+  std::vector<std::filesystem::path> files_;
+  std::vector<Cloud> clouds_;
+  SourceGeometry geometry_;
+  double rate_hz_;
+  bool loop_;
+  std::uint64_t next_ = 0;
+};
+
+/// A depth-image sequence folder (io::list_sequence_frames): depth in metres (0 -> NaN) and,
+/// where every frame has one, the colour image as rgb in [0, 1]. Intrinsics from the first
+/// frame's XML file unless given. Images are read as they are published.
+class DepthSequenceSource final : public Source {
+ public:
+  DepthSequenceSource(const std::filesystem::path& dir, double rate_hz, bool loop,
+                      std::optional<PinholeIntrinsics> intrinsics);
+  const SourceGeometry& geometry() const { return geometry_; }
+  std::string describe() const override;
+  std::optional<double> next_time() const override;
+  void publish_next(Device& device) override;
+  void skip_to(double t) override;
+
+ private:
+  std::filesystem::path dir_;
+  std::vector<std::filesystem::path> depth_, rgb_;
+  double depth_scale_m_ = 0.001;
+  SourceGeometry geometry_;
+  double rate_hz_;
+  bool loop_;
+  std::uint64_t next_ = 0;
+};
+
+/// The frames a log recorded for one device, each due at its stamp less the log's first stamp.
+/// The log's devices.yaml gives the device's geometry (written by the recorder).
+class ReplaySource final : public Source {
+ public:
+  ReplaySource(std::shared_ptr<const io::FrameLogReader> log, std::string device,
+               SourceGeometry geometry);
+  const SourceGeometry& geometry() const { return geometry_; }
+  std::string describe() const override;
+  std::optional<double> next_time() const override;
+  void publish_next(Device& device) override;
+  void skip_to(double t) override;
+  /// Publishes the frame with this sequence number (cycle-exact replay).
+  void publish_sequence(Device& device, std::uint64_t sequence);
+  std::size_t frame_count() const { return entries_.size(); }
+
+ private:
+  void publish_entry(Device& device, std::size_t log_index);
+
+  std::shared_ptr<const io::FrameLogReader> log_;
+  std::string device_;
+  SourceGeometry geometry_;
+  std::vector<std::size_t> entries_;  // log indices of this device's frames, in log order
+  std::map<std::uint64_t, std::size_t> by_sequence_;
+  double t0_ = 0.0;
+  std::size_t next_ = 0;
+};
+
+/// Copies a logged frame into a device's next frame (reshaping it) and publishes it.
+void publish_logged(const io::LoggedFrame& frame, Device& device);
+
+}  // namespace sc::app

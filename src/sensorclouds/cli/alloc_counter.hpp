@@ -1,0 +1,41 @@
+// Counts heap allocations while enabled, for checking that a timed real-time cycle allocates
+// nothing. Linking alloc_counter.cpp into an executable replaces the C++ allocation operators and
+// the C allocator (malloc, calloc, realloc, posix_memalign, aligned_alloc) of the whole process
+// with counting versions; counting is off until enabled, and costs one relaxed load per
+// allocation while off. Every thread's allocations count.
+#pragma once
+
+#include <cstdint>
+
+namespace sc::cli {
+
+/// False where the replacement is compiled out (sanitizer builds bring their own allocator):
+/// then nothing is ever counted.
+bool alloc_counter_active();
+
+/// Starts counting from zero.
+void alloc_counter_start();
+/// Stops counting; returns the allocations counted since the last start.
+std::uint64_t alloc_counter_stop();
+/// The allocations counted since the last start (counting or not).
+std::uint64_t alloc_counter_count();
+
+/// Counts the allocations of one scope: `AllocCount c; cycle(); c.stop() == 0`.
+class AllocCount {
+ public:
+  AllocCount() { alloc_counter_start(); }
+  ~AllocCount() {
+    if (running_) alloc_counter_stop();
+  }
+  AllocCount(const AllocCount&) = delete;
+  AllocCount& operator=(const AllocCount&) = delete;
+  std::uint64_t stop() {
+    running_ = false;
+    return alloc_counter_stop();
+  }
+
+ private:
+  bool running_ = true;
+};
+
+}  // namespace sc::cli
