@@ -27,25 +27,16 @@
 
 namespace sc {
 
-/// A voxel-driven inserter's read access to the image at one pixel.
+/// A voxel-driven inserter's read access to the image at one pixel: a PointInput at the pixel's
+/// index, plus where the voxel landed.
 template <class C>
-class PixelInput {
+class PixelInput : public PointInput<C> {
  public:
-  template <FixedString Name>
-  auto read() const {
-    constexpr std::size_t i = C::template index_of<Role::data_in, Name>();
-    static_assert(i < C::size,
-                  "read<>(): field not declared as a data input in the module's contract");
-    using T = typename C::template slot_type<i>;
-    return static_cast<const T*>(columns_[i])[index_];
-  }
   /// The pixel and the voxel's depth along the optical axis.
   std::uint32_t u() const { return u_; }
   std::uint32_t v() const { return v_; }
   float depth_m() const { return depth_; }
 
-  std::array<const void*, C::size> columns_{};
-  std::size_t index_ = 0;
   std::uint32_t u_ = 0, v_ = 0;
   float depth_ = 0.0f;
 };
