@@ -148,6 +148,10 @@ class PointOutput {
 
   /// After place(): the point is not inserted after all (counted as not placed).
   void drop() { ix_[index_] = kNotPlaced; }
+  /// drop() when `condition` holds, without a branch (the kernel loop stays vectorisable).
+  void drop_if(bool condition) {
+    ix_[index_] = condition ? static_cast<std::int32_t>(kNotPlaced) : ix_[index_];
+  }
 
   template <FixedString Name, class V>
   void write(const V& value) {

@@ -30,7 +30,9 @@ struct BackProjection {
         inv_width(static_cast<float>(1.0 / k.width)) {}
 
   Eigen::Vector3f operator()(std::size_t index, float z) const {
-    const auto i = static_cast<float>(index);
+    // Through int32 (images stay far below 2^31 pixels): int32 -> float vectorises, and size_t
+    // -> float does not on baseline x86-64.
+    const auto i = static_cast<float>(static_cast<std::int32_t>(index));
     const float v = std::floor((i + 0.5f) * inv_width);
     const float u = i - v * width;
     return {(u - cx) * z * inv_fx, (v - cy) * z * inv_fy, z};
@@ -58,7 +60,7 @@ struct DepthImageInserter {
     const float z = in.template read<"depth">();
     const Eigen::Vector3f p = ctx.R_world_sensor * projection(in.index(), z) + ctx.t_world_sensor;
     out.place(p);  // a NaN depth is dropped as not finite
-    if (z == z && !(z > min_depth_m && z <= max_depth_m)) out.drop();
+    out.drop_if((z == z) & !((z > min_depth_m) & (z <= max_depth_m)));
     out.template write<"x">(p.x());
     out.template write<"y">(p.y());
     out.template write<"z">(p.z());
@@ -87,7 +89,7 @@ struct RgbdInserter {
     const float z = in.template read<"depth">();
     const Eigen::Vector3f p = ctx.R_world_sensor * projection(in.index(), z) + ctx.t_world_sensor;
     out.place(p);
-    if (z == z && !(z > min_depth_m && z <= max_depth_m)) out.drop();
+    out.drop_if((z == z) & !((z > min_depth_m) & (z <= max_depth_m)));
     out.template write<"x">(p.x());
     out.template write<"y">(p.y());
     out.template write<"z">(p.z());

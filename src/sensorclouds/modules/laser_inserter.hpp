@@ -42,7 +42,7 @@ struct LaserScanInserter {
                                    r * static_cast<float>(std::sin(a)), 0.0f);
     const Eigen::Vector3f p = ctx.R_world_sensor * p_sensor + ctx.t_world_sensor;
     out.place(p);
-    if (r == r && !(r >= range_min_m && r <= range_max_m)) out.drop();
+    out.drop_if((r == r) & !((r >= range_min_m) & (r <= range_max_m)));
     out.template write<"x">(p.x());
     out.template write<"y">(p.y());
     out.template write<"z">(p.z());
