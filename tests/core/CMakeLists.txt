@@ -16,7 +16,7 @@ foreach(case 1 2 3 4 5)
 endforeach()
 # It replaces malloc to count allocations, which a sanitizer's allocator forbids.
 if(NOT SC_SANITIZE)
-  sc_add_test(sc_no_allocation_test SOURCES no_allocation_test.cpp LIBS sc_app)
+  sc_add_test(sc_no_allocation_test SOURCES no_allocation_test.cpp LIBS sc_app sc_alloc_counter)
 endif()
 sc_add_test(sc_aggregator_reference_test SOURCES aggregator_reference_test.cpp LIBS sc_core)
 sc_add_test(sc_model_memory_test SOURCES model_memory_test.cpp LIBS sc_core)

@@ -10,6 +10,7 @@
 
 #include "fixtures/test_modules.hpp"
 #include "sensorclouds/app/cell_devices.hpp"
+#include "sensorclouds/cli/alloc_counter.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
 #include "sensorclouds/modules/count.hpp"
 #include "sensorclouds/modules/export.hpp"
@@ -19,90 +20,8 @@
 #include "sensorclouds/modules/points_inserter.hpp"
 #include "sensorclouds/modules/range_filter.hpp"
 
-namespace {
-
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-
-void count() {
-  if (g_counting.load(std::memory_order_relaxed))
-    g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-
-}  // namespace
-
-// Every allocation path of the process: the C++ operators and the C allocator (glibc lets a
-// program replace malloc and friends; the originals stay reachable as __libc_*).
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-void __libc_free(void*);
-void* malloc(std::size_t n) {
-  count();
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t n, std::size_t s) {
-  count();
-  return __libc_calloc(n, s);
-}
-void* realloc(void* p, std::size_t n) {
-  count();
-  return __libc_realloc(p, n);
-}
-int posix_memalign(void** out, std::size_t align, std::size_t n) {
-  count();
-  *out = __libc_memalign(align, n);
-  return *out == nullptr ? ENOMEM : 0;
-}
-void* aligned_alloc(std::size_t align, std::size_t n) {
-  count();
-  return __libc_memalign(align, n);
-}
-}
-
-void* operator new(std::size_t n) {
-  count();
-  if (void* p = __libc_malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) {
-  return operator new(n);
-}
-void* operator new(std::size_t n, std::align_val_t a) {
-  count();
-  if (void* p = __libc_memalign(static_cast<std::size_t>(a), n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n, std::align_val_t a) {
-  return operator new(n, a);
-}
-void operator delete(void* p) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p) noexcept {
-  __libc_free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  __libc_free(p);
-}
-void operator delete(void* p, std::align_val_t) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p, std::align_val_t) noexcept {
-  __libc_free(p);
-}
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
-  __libc_free(p);
-}
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
-  __libc_free(p);
-}
-
+// The allocation counter (src/sensorclouds/cli/alloc_counter.hpp) replaces every allocation
+// path of the process: the C++ operators and the C allocator.
 namespace sc {
 namespace {
 
@@ -149,27 +68,29 @@ TEST_P(NoAllocation, HundredCyclesAfterWarmUpAllocateNothing) {
     cloud.execute_pipeline();
   };
   cycle(0);  // warm-up: the thread pool starts its workers
-  g_allocations = 0;
-  g_counting = true;
+  cli::alloc_counter_start();
   for (std::uint64_t i = 1; i <= 100; ++i) cycle(i);
-  g_counting = false;
+  const std::uint64_t allocations = cli::alloc_counter_stop();
 
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(allocations, 0u);
   // The cycles did real work, so the count above is not vacuous.
   EXPECT_GT(cloud.pipeline().active_voxels(), 10000u);
   EXPECT_GT(out.size(), 1000u);
   EXPECT_EQ(cloud.pipeline().cycles(), 101u);
 }
 
+void* volatile g_sink = nullptr;  // keeps the compiler from eliding the control's allocations
+
+// The counter is live in this binary, so the zeros above are not vacuous.
 TEST(AllocationCounter, CountsAllocations) {
-  g_allocations = 0;
-  g_counting = true;
+  cli::alloc_counter_start();
   auto* v = new std::vector<int>(100);
-  void* m = std::malloc(64);
-  g_counting = false;
+  g_sink = v;
+  g_sink = std::malloc(64);
+  const std::uint64_t allocations = cli::alloc_counter_stop();
+  std::free(g_sink);
   delete v;
-  std::free(m);
-  EXPECT_GE(g_allocations.load(), 3);
+  EXPECT_GE(allocations, 3u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Threads, NoAllocation, ::testing::Values(1, 2));
@@ -203,11 +124,9 @@ TEST_P(NoAllocation, TheCellsCyclesAllocateNothing) {
   std::size_t thermal_cycles = 0;
   for (int k = 4; k < 40; ++k) {
     devices.publish_due(t0 + k / 30.0);
-    g_allocations = 0;
-    g_counting = true;
+    cli::alloc_counter_start();
     cloud.execute_pipeline();
-    g_counting = false;
-    allocations += static_cast<std::uint64_t>(g_allocations.load());
+    allocations += cli::alloc_counter_stop();
     thermal_cycles +=
         static_cast<const ProjectionNode&>(*devices.thermal().projections()[0]).counts().frames;
   }

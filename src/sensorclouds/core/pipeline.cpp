@@ -529,16 +529,20 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     }
     im.staging_bytes += st.staging->capacity * 4 * sizeof(std::uint32_t);
     if (st.node->expanding()) {
-      st.staging->block_bits.assign(options.block_capacity, 0);
-      st.staging->block_stamp.assign(options.block_capacity, 0);
+      // Voxels already staged this cycle: one bit per grid voxel (per thread) on small grids,
+      // per pool block on large ones.
       st.staging->block_cache.assign(Staging::kBlockCache, {});
       const auto n = static_cast<std::size_t>(grid_.n());
       if (n <= kDenseRayBitsMaxN) {
         st.staging->dense_sets = static_cast<std::size_t>(executor_.threads());
         st.staging->dense_bits.assign(st.staging->dense_sets * ((n * n * n + 63) / 64), 0);
         im.staging_bytes += st.staging->dense_bits.size() * sizeof(std::uint64_t);
+      } else {
+        st.staging->block_bits.assign(options.block_capacity, 0);
+        st.staging->block_stamp.assign(options.block_capacity, 0);
+        im.staging_bytes +=
+            options.block_capacity * (sizeof(std::uint64_t) + sizeof(std::uint32_t));
       }
-      im.staging_bytes += options.block_capacity * (sizeof(std::uint64_t) + sizeof(std::uint32_t));
     }
     for (const auto& a : im.aggregators) {
       Impl::Feed feed{a.node.get()};

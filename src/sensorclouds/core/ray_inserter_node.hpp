@@ -166,7 +166,7 @@ class RayInserterNode final : public InserterNode {
     // The block the walk is in, and this cycle's free bits of it.
     std::int32_t bkx = -1, bky = -1, bkz = -1;
     std::uint32_t block = BlockStore::kNone;
-    std::uint64_t* bits = nullptr;
+    std::uint64_t* bits = nullptr;   // per-block bits of this block (large grids only)
     std::uint64_t* dense = nullptr;  // the grid-wide bit set, when the grid is small
 
     void enter_block(std::int32_t x, std::int32_t y, std::int32_t z) {
@@ -187,10 +187,8 @@ class RayInserterNode final : public InserterNode {
                                    static_cast<std::uint32_t>(bkz));
         if (block != BlockStore::kNone) c = {bkx, bky, bkz, block, st.pass};
       }
-      if (block == BlockStore::kNone) {
-        bits = nullptr;
-        return;
-      }
+      bits = nullptr;
+      if (block == BlockStore::kNone || st.block_bits.empty()) return;  // full, or grid-wide bits
       if (st.block_stamp[block] != st.cycle) {
         st.block_stamp[block] = st.cycle;
         st.block_bits[block] = 0;
@@ -203,9 +201,9 @@ class RayInserterNode final : public InserterNode {
                                              std::uint8_t v, bool is_free) {
       constexpr int e = BlockStore::kEdgeBits;
       constexpr std::int32_t mask = BlockStore::kEdge - 1;
-      if ((x >> e) != bkx || (y >> e) != bky || (z >> e) != bkz || bits == nullptr) {
+      if ((x >> e) != bkx || (y >> e) != bky || (z >> e) != bkz || block == BlockStore::kNone) {
         enter_block(x, y, z);
-        if (bits == nullptr) {
+        if (block == BlockStore::kNone) {
           ++counts.overflow;
           return;
         }

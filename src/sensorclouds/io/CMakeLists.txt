@@ -1,6 +1,7 @@
 # sc_io: reading and writing point cloud files (PCD v0.7, PLY), depth image sequences and frame
 # logs.
 add_library(sc_io
+  file_access.cpp
   pcd.cpp
   pcd_ascii.cpp
   pcd_binary.cpp

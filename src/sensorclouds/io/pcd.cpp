@@ -10,65 +10,13 @@
 #include <new>
 #include <system_error>
 
+#include "sensorclouds/io/file_access.hpp"
 #include "sensorclouds/io/pcd_detail.hpp"
 
 namespace sc::io {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct FileCloser {
-  void operator()(std::FILE* file) const { std::fclose(file); }
-};
-using FilePtr = std::unique_ptr<std::FILE, FileCloser>;
-
-std::string errno_text(int error) {
-  return std::generic_category().message(error);
-}
-
-// Refuses directories, FIFOs and devices up front: reading them could block or never end.
-void check_readable(const fs::path& path) {
-  std::error_code ec;
-  const fs::file_status status = fs::status(path, ec);
-  if (ec || !fs::exists(status)) {
-    throw FileError(path, detail::cat("cannot open: ", ec ? ec.message() : errno_text(ENOENT)));
-  }
-  if (fs::is_directory(status)) {
-    throw FileError(path, "is a directory, not a PCD file");
-  }
-  if (!fs::is_regular_file(status)) {
-    throw FileError(path, "is not a regular file");
-  }
-}
-
-std::string read_file(const fs::path& path) {
-  check_readable(path);
-  const FilePtr file(std::fopen(path.c_str(), "rb"));
-  if (!file) {
-    throw FileError(path, detail::cat("cannot open: ", errno_text(errno)));
-  }
-  // Reads until EOF rather than trusting the size, which can change under us; the size only
-  // sizes the first read (one byte more, so that a file of unchanged size needs a single read).
-  std::error_code ec;
-  const std::uintmax_t size_hint = fs::file_size(path, ec);
-  constexpr std::size_t kMinChunk = std::size_t{1} << 16;
-  std::size_t chunk = ec ? kMinChunk : static_cast<std::size_t>(size_hint) + 1;
-  std::string contents;
-  while (true) {
-    contents.resize(contents.size() + chunk);
-    const std::size_t got =
-        std::fread(contents.data() + contents.size() - chunk, 1, chunk, file.get());
-    contents.resize(contents.size() - chunk + got);
-    if (got < chunk) {
-      break;
-    }
-    chunk = std::max(chunk, kMinChunk);
-  }
-  if (std::ferror(file.get())) {
-    throw FileError(path, detail::cat("read error: ", errno_text(errno)));
-  }
-  return contents;
-}
 
 void decode_data(std::string_view data, detail::PcdHeader& header) {
   switch (header.encoding) {
@@ -131,29 +79,10 @@ std::string encode(const PcdCloud& cloud, PcdEncoding encoding) {
   return out;
 }
 
-void write_file(const fs::path& path, std::string_view contents) {
-  FilePtr file(std::fopen(path.c_str(), "wb"));
-  if (!file) {
-    throw FileError(path, detail::cat("cannot open for writing: ", errno_text(errno)));
-  }
-  const bool written =
-      std::fwrite(contents.data(), 1, contents.size(), file.get()) == contents.size();
-  const int write_errno = errno;
-  // fclose flushes, so its result decides too.
-  const bool closed = std::fclose(file.release()) == 0;
-  if (!written || !closed) {
-    const int error = written ? errno : write_errno;
-    // A partial file would later read as a truncation error far from its cause.
-    std::error_code ignored;
-    fs::remove(path, ignored);
-    throw FileError(path, detail::cat("write failed: ", errno_text(error)));
-  }
-}
-
 }  // namespace
 
 PcdCloud read_pcd(const fs::path& path) {
-  const std::string file = read_file(path);
+  const std::string file = detail::read_regular_file(path, "a PCD file");
   try {
     return parse_file(file);
   } catch (const detail::FormatError& error) {
@@ -174,7 +103,7 @@ void write_pcd(const fs::path& path, const PcdCloud& cloud, PcdEncoding encoding
   } catch (const detail::FormatError& error) {
     throw FileError(path, error.what());
   }
-  write_file(path, contents);
+  detail::write_regular_file(path, contents);
 }
 
 }  // namespace sc::io

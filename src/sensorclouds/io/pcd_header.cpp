@@ -7,6 +7,7 @@
 #include <string>
 #include <unordered_set>
 
+#include "sensorclouds/io/ascii_numbers.hpp"
 #include "sensorclouds/io/pcd_detail.hpp"
 
 namespace sc::io::detail {
@@ -21,19 +22,8 @@ bool is_space(char c) {
 
 std::vector<std::string_view> split_tokens(std::string_view text) {
   std::vector<std::string_view> tokens;
-  std::size_t i = 0;
-  while (i < text.size()) {
-    while (i < text.size() && is_space(text[i])) {
-      ++i;
-    }
-    const std::size_t start = i;
-    while (i < text.size() && !is_space(text[i])) {
-      ++i;
-    }
-    if (i > start) {
-      tokens.push_back(text.substr(start, i - start));
-    }
-  }
+  Tokens<is_space> words(text);
+  for (std::string_view t = words.next(); !t.empty(); t = words.next()) tokens.push_back(t);
   return tokens;
 }
 

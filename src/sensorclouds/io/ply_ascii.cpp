@@ -7,12 +7,11 @@
 #include <string>
 #include <type_traits>
 
+#include "sensorclouds/io/ascii_numbers.hpp"
 #include "sensorclouds/io/ply_detail.hpp"
 
 namespace sc::io::detail {
 namespace {
-
-enum class ParseStatus { kOk, kNotNumeric, kOutOfRange };
 
 bool is_separator(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
@@ -27,74 +26,7 @@ bool is_blank(std::string_view text) {
   return true;
 }
 
-// from_chars reports underflow as out of range too; underflow rounds to a signed zero (the
-// nearest value), overflow stays an error. A wider type tells them apart.
-bool is_underflow(std::string_view token) {
-  long double wide = 0;
-  const auto result = std::from_chars(token.data(), token.data() + token.size(), wide);
-  return result.ec == std::errc{} && std::fabs(wide) < 1;
-}
-
-template <class T>
-ParseStatus parse_number(std::string_view token, T& value) {
-  // from_chars does not accept the leading '+' that some writers emit.
-  if (token.size() > 1 && token[0] == '+' && token[1] != '+' && token[1] != '-') {
-    token.remove_prefix(1);
-  }
-  const char* last = token.data() + token.size();
-  const auto [end, ec] = std::from_chars(token.data(), last, value);
-  if (ec == std::errc::invalid_argument || end != last) {
-    if constexpr (std::is_unsigned_v<T>) {
-      // "-3" for an unsigned property is a number, just not one that fits.
-      std::int64_t negative = 0;
-      const auto [neg_end, neg_ec] = std::from_chars(token.data(), last, negative);
-      if (neg_end == last && (neg_ec == std::errc::result_out_of_range || negative < 0)) {
-        return ParseStatus::kOutOfRange;
-      }
-    }
-    return ParseStatus::kNotNumeric;
-  }
-  if (ec == std::errc::result_out_of_range) {
-    if constexpr (std::is_floating_point_v<T>) {
-      if (is_underflow(token)) {
-        value = token.front() == '-' ? -T{0} : T{0};
-        return ParseStatus::kOk;
-      }
-    }
-    return ParseStatus::kOutOfRange;
-  }
-  return ParseStatus::kOk;
-}
-
-class Tokens {
- public:
-  explicit Tokens(std::string_view line) : line_(line) {}
-
-  // The next token, or an empty view at the end of the line.
-  std::string_view next() {
-    while (pos_ < line_.size() && is_separator(line_[pos_])) {
-      ++pos_;
-    }
-    const std::size_t start = pos_;
-    while (pos_ < line_.size() && !is_separator(line_[pos_])) {
-      ++pos_;
-    }
-    return line_.substr(start, pos_ - start);
-  }
-
-  static std::size_t count(std::string_view line) {
-    Tokens tokens(line);
-    std::size_t n = 0;
-    while (!tokens.next().empty()) {
-      ++n;
-    }
-    return n;
-  }
-
- private:
-  std::string_view line_;
-  std::size_t pos_ = 0;
-};
+using Tokens = detail::Tokens<is_separator>;
 
 class AsciiDecoder {
  public:
@@ -106,16 +38,7 @@ class AsciiDecoder {
     PlyCloud cloud = make_vertex_cloud(header_);
     for (std::size_t e = 0; e < header_.elements.size(); ++e) {
       const PlyElement& element = header_.elements[e];
-      // Where each scalar vertex property goes; nullptr for what is only checked.
-      std::vector<std::byte*> targets(element.properties.size(), nullptr);
-      if (header_.vertex == e) {
-        for (std::size_t p = 0; p < element.properties.size(); ++p) {
-          if (const PlyColumn* column = cloud.find(element.properties[p].name);
-              column != nullptr && !element.properties[p].is_list) {
-            targets[p] = column_bytes(cloud, *column);
-          }
-        }
-      }
+      const std::vector<std::byte*> targets = element_targets(header_, e, cloud);
       for (std::uint64_t item = 0; item < element.count; ++item) {
         std::string_view line;
         if (!next_data_line(line)) {

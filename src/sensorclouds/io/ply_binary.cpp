@@ -28,15 +28,7 @@ class BinaryDecoder {
     PlyCloud cloud = make_vertex_cloud(header_);
     for (std::size_t e = 0; e < header_.elements.size(); ++e) {
       const PlyElement& element = header_.elements[e];
-      std::vector<std::byte*> targets(element.properties.size(), nullptr);
-      if (header_.vertex == e) {
-        for (std::size_t p = 0; p < element.properties.size(); ++p) {
-          if (const PlyColumn* column = cloud.find(element.properties[p].name);
-              column != nullptr && !element.properties[p].is_list) {
-            targets[p] = column_bytes(cloud, *column);
-          }
-        }
-      }
+      const std::vector<std::byte*> targets = element_targets(header_, e, cloud);
       if (element.has_lists()) {
         decode_items_with_lists(element, targets);
       } else {

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "sensorclouds/io/file_access.hpp"
 #include "sensorclouds/io/pcd_detail.hpp"  // FormatError, cat, in_quotes, checked_mul
 #include "sensorclouds/io/ply.hpp"
 
@@ -53,6 +54,9 @@ std::string format_ply_header(const PlyCloud& cloud, PlyFormat format);
 PlyCloud make_vertex_cloud(const PlyHeader& header);
 // The bytes of column `name` of `cloud`, for the decoders to fill.
 std::byte* column_bytes(PlyCloud& cloud, const PlyColumn& column);
+// Where each property of element `e` goes in `cloud`: the column's bytes for the vertex
+// element's scalar properties, nullptr for what is only checked.
+std::vector<std::byte*> element_targets(const PlyHeader& header, std::size_t e, PlyCloud& cloud);
 
 // Decode the data after the header into a vertex cloud; the other elements are checked and
 // skipped. Sizes are checked against data.size() before anything is allocated.
@@ -85,12 +89,5 @@ decltype(auto) visit_ply_type(PlyType type, F&& f) {
   }
   return f(double{});
 }
-
-// Whole-file access shared by the PLY, depth image and frame log code. read_regular_file refuses
-// directories, FIFOs and devices (reading them could block or never end) and reads until EOF;
-// `kind` names the expected file in the message for a directory ("a PLY file").
-std::string read_regular_file(const std::filesystem::path& path, std::string_view kind);
-// Writes `contents`, removing a partial file on failure; throws FileError.
-void write_regular_file(const std::filesystem::path& path, std::string_view contents);
 
 }  // namespace sc::io::detail

@@ -4,6 +4,7 @@
 #include <charconv>
 #include <string>
 
+#include "sensorclouds/io/ascii_numbers.hpp"
 #include "sensorclouds/io/ply_detail.hpp"
 
 namespace sc::io::detail {
@@ -15,19 +16,8 @@ bool is_space(char c) {
 
 std::vector<std::string_view> split_tokens(std::string_view text) {
   std::vector<std::string_view> tokens;
-  std::size_t i = 0;
-  while (i < text.size()) {
-    while (i < text.size() && is_space(text[i])) {
-      ++i;
-    }
-    const std::size_t start = i;
-    while (i < text.size() && !is_space(text[i])) {
-      ++i;
-    }
-    if (i > start) {
-      tokens.push_back(text.substr(start, i - start));
-    }
-  }
+  Tokens<is_space> words(text);
+  for (std::string_view t = words.next(); !t.empty(); t = words.next()) tokens.push_back(t);
   return tokens;
 }
 
@@ -305,6 +295,21 @@ std::byte* column_bytes(PlyCloud& cloud, const PlyColumn& column) {
   return visit_ply_type(column.type, [&](auto zero) {
     return reinterpret_cast<std::byte*>(cloud.mutable_column<decltype(zero)>(column.name).data());
   });
+}
+
+std::vector<std::byte*> element_targets(const PlyHeader& header, std::size_t e, PlyCloud& cloud) {
+  const PlyElement& element = header.elements[e];
+  std::vector<std::byte*> targets(element.properties.size(), nullptr);
+  if (header.vertex != e) {
+    return targets;
+  }
+  for (std::size_t p = 0; p < element.properties.size(); ++p) {
+    if (const PlyColumn* column = cloud.find(element.properties[p].name);
+        column != nullptr && !element.properties[p].is_list) {
+      targets[p] = column_bytes(cloud, *column);
+    }
+  }
+  return targets;
 }
 
 std::string format_ply_header(const PlyCloud& cloud, PlyFormat format) {

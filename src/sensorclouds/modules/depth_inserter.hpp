@@ -70,31 +70,18 @@ struct DepthImageInserter {
 
 /// An RGB-D camera: depth as DepthImageInserter, and the pixel's colour ("rgb", three floats in
 /// [0, 1]) into a colour field.
-struct RgbdInserter {
+struct RgbdInserter : DepthImageInserter {
   static constexpr std::string_view name = "rgbd";
   using contract = Contract<DataIn<"depth", float>, DataIn<"rgb", Vec3f>, ModelOut<"x", float>,
                             ModelOut<"y", float>, ModelOut<"z", float>, ModelOut<"color", Vec3f>,
                             ModelOut<"points", std::uint8_t>>;
 
-  BackProjection projection;
-  float min_depth_m = 0.0f;
-  float max_depth_m = 1e9f;
-
-  RgbdInserter() = default;
-  explicit RgbdInserter(const PinholeIntrinsics& k, float min_depth = 0.0f, float max_depth = 1e9f)
-      : projection(k), min_depth_m(min_depth), max_depth_m(max_depth) {}
+  using DepthImageInserter::DepthImageInserter;
 
   template <class In, class Out>
   void operator()(const In& in, Out& out, const InsertContext& ctx) const {
-    const float z = in.template read<"depth">();
-    const Eigen::Vector3f p = ctx.R_world_sensor * projection(in.index(), z) + ctx.t_world_sensor;
-    out.place(p);
-    out.drop_if((z == z) & !((z > min_depth_m) & (z <= max_depth_m)));
-    out.template write<"x">(p.x());
-    out.template write<"y">(p.y());
-    out.template write<"z">(p.z());
+    DepthImageInserter::operator()(in, out, ctx);
     out.template write<"color">(in.template read<"rgb">());
-    out.template write<"points">(std::uint8_t{1});
   }
 };
 
