@@ -34,6 +34,9 @@ def us(v):
 
 
 def name_of(w):
+    if w["workload"] == "cell-cycle":
+        t = int(w.get("threads", 1))
+        return f"cell-cycle ({t} thread{'' if t == 1 else 's'})"
     cloud = w.get("cloud")
     return f"{w['workload']} ({cloud})" if cloud else w["workload"]
 
@@ -101,6 +104,24 @@ def markdown(doc, chart_rel):
                 f"{w['octomap_free_voxels']:,}); the two agree on {w['agreement_pct']:.3f} % of "
                 f"the {w['agreement_voxels_both']:,} voxels both classify. Hits only (no rays): "
                 f"{us(w['hits_only_cycle_median_us'])} per cycle.\n")
+    cells = [w for w in doc["workloads"] if w["workload"] == "cell-cycle"]
+    if cells:
+        out.append("The simulated cell, full cycles (every device's newest frame to the "
+                   "processors' results), stepped at 30 Hz with each frame rendered before its "
+                   "cycle; median / p99 of each stage, and the cycle's max:\n")
+        out.append("| threads | insert | aggregate | process | cycle | thermal cycles | "
+                   "active voxels |")
+        out.append("|---:|---:|---:|---:|---:|---:|---:|")
+        for w in cells:
+            ph = w["phases"]
+            cells_txt = " | ".join(
+                f"{us(ph[k]['median_us'])} / {us(ph[k]['p99_us'])}"
+                for k in ("insert", "aggregate", "process"))
+            c = w["cycle_us"]
+            out.append(f"| {int(w.get('threads', 1))} | {cells_txt} | {us(c['median'])} / "
+                       f"{us(c['p99'])} / {us(c['max'])} | {int(w.get('thermal_cycles', 0))} | "
+                       f"{w['voxels']:,} |")
+        out.append("")
     scale = [w for w in doc["workloads"] if w["workload"] == "scale"]
     if scale:
         out.append("Scale (mean of x, y, z; cost per point = cycle median / points; memory = "

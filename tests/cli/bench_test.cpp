@@ -467,8 +467,42 @@ TEST(BenchRun, UnknownWorkloadIsBadInput) {
 
 TEST(BenchRun, UnknownWorkloadThrowsInTheLibrary) {
   BenchOptions o;
-  o.workloads = {"cell-cycle"};
+  o.workloads = {"cell_cycle"};
   EXPECT_THROW(run_bench(o, nullptr), std::invalid_argument);
+}
+
+// The full cell: one result per thread count, every timed cycle counted, the three sensors'
+// frames inserted (RGB-D pixels plus laser beams, a thermal image every third or fourth
+// cycle), nothing allocated inside the cycles, and a p99 target per result.
+TEST(BenchRun, CellCycleTimesTheThreeSensorCellWithOneAndTwoThreads) {
+  BenchOptions o;
+  o.workloads = {"cell-cycle"};
+  o.reps = 12;
+  const BenchReport report = run_bench(o, nullptr);
+  ASSERT_EQ(report.workloads.size(), 2U);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const WorkloadResult& w = report.workloads[i];
+    EXPECT_EQ(w.workload, "cell-cycle");
+    EXPECT_EQ(w.cycle_us.samples, 12U);
+    EXPECT_GT(w.cycle_us.median, 0.0);
+    EXPECT_LE(w.cycle_us.median, w.cycle_us.p99);
+    EXPECT_EQ(w.timed_allocations, 0U);
+    // 640 x 480 pixels each cycle, 541 beams on 25 of every 30 cycles.
+    EXPECT_GE(w.points, 640U * 480U);
+    EXPECT_LE(w.points, 640U * 480U + 541U);
+    EXPECT_GT(w.voxels, 10000U);
+    double threads = 0.0, thermal = 0.0;
+    for (const auto& [key, value] : w.numbers) {
+      if (key == "threads") threads = value;
+      if (key == "thermal_cycles") thermal = value;
+    }
+    EXPECT_EQ(threads, static_cast<double>(i + 1));
+    EXPECT_GE(thermal, 3.0);  // 9 Hz of 30: 3 or 4 of 12 cycles
+    EXPECT_LE(thermal, 4.0);
+  }
+  std::size_t cell_targets = 0;
+  for (const TargetCheck& t : report.targets) cell_targets += t.what.rfind("cell-cycle", 0) == 0;
+  EXPECT_EQ(cell_targets, 2U);
 }
 
 }  // namespace

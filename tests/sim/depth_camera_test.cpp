@@ -142,6 +142,45 @@ TEST(Random, TruncatedNormalSourceStaysInBoundsWithTheTabulatedSd) {
   EXPECT_NEAR(std::sqrt(sum_sq / kSamples), 0.98658, 0.005);
 }
 
+TEST(Random, NormalQuantileInvertsTheNormalCdf) {
+  // Phi(x) = erfc(-x / sqrt 2) / 2, computed independently of the rational approximation; its
+  // 1.2e-9 relative error in x is about x^2 * 1.2e-9 relative in p (3e-8 at p = 1e-6).
+  for (const double p : {1e-9, 1e-6, 0.001, 0.02, 0.02425, 0.1, 0.3, 0.5, 0.7, 0.9, 0.97575, 0.99,
+                         0.999999}) {
+    const double x = normal_quantile(p);
+    EXPECT_NEAR(0.5 * std::erfc(-x / std::sqrt(2.0)), p, 5e-8 * std::min(p, 1.0 - p)) << "p " << p;
+  }
+  EXPECT_EQ(normal_quantile(0.5), 0.0);
+  EXPECT_NEAR(normal_quantile(0.975), 1.959963985, 1e-8);
+}
+
+TEST(DepthCamera, NoiseIsTruncatedAndIndependentOfTheNeighbouringPixel) {
+  DepthCamera camera;
+  camera.intrinsics = vga();
+  camera.invalid.dropout_probability = 0.0;
+  camera.noise.truncation_sigmas = 2.0;
+  std::mt19937_64 rng(3);
+  const DepthImage image = camera.render(wall_at(2.0), rng);
+  const double sd = 1.5e-3 * 4.0 / truncated_normal_sd(2.0);  // the untruncated normal's sd
+  double sum_xy = 0.0, sum_sq = 0.0;
+  std::size_t pairs = 0;
+  for (std::size_t i = 0; i + 1 < image.depth_m.size(); ++i) {
+    const double a = image.depth_m[i] - 2.0, b = image.depth_m[i + 1] - 2.0;
+    ASSERT_LE(std::abs(a), 2.0 * sd * (1.0 + 1e-5)) << i;
+    sum_xy += a * b;
+    sum_sq += a * a;
+    ++pairs;
+  }
+  // Lag-1 correlation of independent samples: sd 1 / sqrt(n), about 0.0018 here.
+  EXPECT_NEAR(sum_xy / sum_sq, 0.0, 0.01);
+  // Another frame draws other noise.
+  const DepthImage next = camera.render(wall_at(2.0), rng);
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < next.depth_m.size(); ++i) same += next.depth_m[i] == image.depth_m[i];
+  EXPECT_LT(same, next.depth_m.size() / 100);
+  EXPECT_GT(pairs, 0U);
+}
+
 TEST(Random, UniformIsInTheHalfOpenUnitInterval) {
   std::mt19937_64 rng(10);
   double lo = 1.0;

@@ -60,7 +60,7 @@ CellDevices::Sensor& CellDevices::sensor_of(const Device& device) {
   throw std::invalid_argument("device '" + device.name() + "' is not one of the cell's sensors");
 }
 
-void CellDevices::publish(Device& device, double t) {
+void CellDevices::render(Device& device, double t) {
   Sensor& s = sensor_of(device);
   OwnedFrame& f = device.frame_to_fill();
   if (&device == &rgbd_) {
@@ -87,7 +87,6 @@ void CellDevices::publish(Device& device, double t) {
   }
   f.stamp_s = t;
   f.sequence = s.sequence++;
-  device.publish();
 }
 
 int CellDevices::publish_due(double t) {

@@ -33,9 +33,14 @@ class CellDevices {
   double rate_hz(const Device& device) const;
   const sim::RobotCell& cell() const { return cell_; }
 
-  /// Renders the frame of `device` for time t (stamp t, the device's next sequence number) and
-  /// publishes it. One thread per device at most.
-  void publish(Device& device, double t);
+  /// Renders the frame of `device` for time t (stamp t, the device's next sequence number) into
+  /// the frame the device fills next, without publishing it. One thread per device at most.
+  void render(Device& device, double t);
+  /// render(), then publishes the frame.
+  void publish(Device& device, double t) {
+    render(device, t);
+    device.publish();
+  }
   /// Deterministic stepping: publishes every frame due in (last t, t], frame j of a sensor at
   /// j / rate. Returns the number published (a newer frame of a device replaces an older one not
   /// yet taken, as in real time).

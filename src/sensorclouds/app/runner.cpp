@@ -79,6 +79,9 @@ void fill_frames(const CycleReport& report, RunSummary& s) {
 
 }  // namespace
 
+// How long after its time a real-time cycle starts.
+constexpr double kCyclePhaseS = 0.002;
+
 RunSummary run(Application& app, const RunOptions& options) {
   const double rate = options.rate_hz > 0.0 ? options.rate_hz : app.rate_hz();
   CycleOutputs outputs(app, options.events, options.record_dir);
@@ -96,8 +99,11 @@ RunSummary run(Application& app, const RunOptions& options) {
         try {
           for (;;) {
             const std::optional<double> due = source->next_time();
-            if (!due || !sleep_until(at(start, *due), halt, options.stop)) return;
-            source->publish_next(*device);
+            if (!due || !sleep_until(at(start, *due - source->lead_s()), halt, options.stop))
+              return;
+            source->prepare_next(*device);
+            if (!sleep_until(at(start, *due), halt, options.stop)) return;
+            source->publish_prepared(*device);
             const double now = Seconds(SteadyClock::now() - start).count();
             if (now > *due + 0.5) source->skip_to(now);  // far behind: drop what is stale
           }
@@ -126,8 +132,10 @@ RunSummary run(Application& app, const RunOptions& options) {
       if (options.stepped) {
         for (AppDevice& d : app.devices()) d.source->publish_due(*d.device, t);
       } else {
-        if (!sleep_until(at(start, t), halt, options.stop)) break;
-        const double now = Seconds(SteadyClock::now() - start).count();
+        // A cycle starts a little after its time, so that the frames stamped then (published
+        // at their timestamps) are there to take.
+        if (!sleep_until(at(start, t + kCyclePhaseS), halt, options.stop)) break;
+        const double now = Seconds(SteadyClock::now() - start).count() - kCyclePhaseS;
         if (now - t >= 1.0 / rate) {
           // A period or more late: count it, and skip the cycles that can no longer run.
           ++summary.late_cycles;

@@ -99,6 +99,18 @@ void SimSource::publish_next(Device& device) {
   ++next_;
 }
 
+void SimSource::prepare_next(Device& device) {
+  cell_.render(device, static_cast<double>(next_) / rate_hz_);
+  prepared_ = true;
+}
+
+void SimSource::publish_prepared(Device& device) {
+  if (!prepared_) return publish_next(device);
+  device.publish();
+  prepared_ = false;
+  ++next_;
+}
+
 void SimSource::publish_due(Device& device, double t) {
   // As CellDevices::publish_due: every due frame is rendered (the noise generator advances as
   // it would in real time), the newest is the one a cycle takes.
@@ -107,7 +119,10 @@ void SimSource::publish_due(Device& device, double t) {
 }
 
 void SimSource::skip_to(double t) {
-  next_ = std::max(next_, first_due_at_or_after(t, rate_hz_));
+  // A frame rendered ahead belongs to next_: skipping renders a new one.
+  const std::uint64_t next = std::max(next_, first_due_at_or_after(t, rate_hz_));
+  if (next != next_) prepared_ = false;
+  next_ = next;
 }
 
 // --- CloudFilesSource -------------------------------------------------------------------------

@@ -29,6 +29,13 @@ class Source {
   virtual std::optional<double> next_time() const = 0;
   /// Fills and publishes the next frame, then advances.
   virtual void publish_next(Device& device) = 0;
+  /// Real-time producers: how long before its timestamp the next frame is prepared (0: it is
+  /// prepared and published at its timestamp).
+  virtual double lead_s() const { return 0.0; }
+  /// Real-time producers: prepare_next() fills the next frame, publish_prepared() hands it
+  /// over at its timestamp and advances. By default both happen in publish_prepared().
+  virtual void prepare_next(Device& /*device*/) {}
+  virtual void publish_prepared(Device& device) { publish_next(device); }
   /// Stepped runs: publishes every frame due at or before t (the newest replaces the others).
   virtual void publish_due(Device& device, double t);
   /// Real-time producers that fell behind: frames due before t are skipped.
@@ -39,13 +46,19 @@ class Source {
 /// CellDevices::publish_due counts.
 std::uint64_t frames_due(double t, double rate_hz);
 
-/// One of the simulated cell's sensors; the device is CellDevices' own.
+/// One of the simulated cell's sensors; the device is CellDevices' own. In real time it renders
+/// each frame half a period ahead and publishes it at its timestamp, as a hardware sensor
+/// delivers a frame it made without the host's CPU: the simulation's own rendering then stays
+/// out of the cycles that take the frames before it.
 class SimSource final : public Source {
  public:
   SimSource(CellDevices& cell, Device& device);
   std::string describe() const override;
   std::optional<double> next_time() const override;
   void publish_next(Device& device) override;
+  double lead_s() const override { return 0.5 / rate_hz_; }
+  void prepare_next(Device& device) override;
+  void publish_prepared(Device& device) override;
   void publish_due(Device& device, double t) override;
   void skip_to(double t) override;
 
@@ -53,6 +66,7 @@ class SimSource final : public Source {
   CellDevices& cell_;
   double rate_hz_;
   std::uint64_t next_ = 0;
+  bool prepared_ = false;  // frame next_ is rendered, not yet published
 };
 
 /// What a file sequence or a log says about its device.

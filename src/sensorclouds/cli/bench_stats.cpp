@@ -1,5 +1,7 @@
 #include "sensorclouds/cli/bench_stats.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -24,6 +26,12 @@ Summary summarize(std::vector<double> samples) {
   s.max = samples.back();
   s.min = samples.front();
   return s;
+}
+
+std::size_t peak_rss_bytes() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<std::size_t>(u.ru_maxrss) * 1024;  // Linux reports KiB
 }
 
 }  // namespace sc::cli

@@ -23,4 +23,7 @@ double percentile_sorted(std::span<const double> sorted, double q);
 /// All zero for no samples.
 Summary summarize(std::vector<double> samples);
 
+/// The process's peak resident set so far, in bytes.
+std::size_t peak_rss_bytes();
+
 }  // namespace sc::cli

@@ -1,7 +1,6 @@
 #include "sensorclouds/cli/bench_workloads.hpp"
 
 #include <fmt/core.h>
-#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -17,6 +16,7 @@
 #include <tuple>
 
 #include "sensorclouds/cli/alloc_counter.hpp"
+#include "sensorclouds/cli/bench_cell.hpp"
 #include "sensorclouds/cli/bench_modules.hpp"
 #include "sensorclouds/cli/bench_occupancy.hpp"
 #include "sensorclouds/cli/bench_progress.hpp"
@@ -45,7 +45,8 @@ namespace sc::cli {
 namespace {
 
 constexpr std::string_view kWorkloads[] = {
-    "insert-small", "insert-full", "occupancy", "process-active", "process-dense", "scale",
+    "insert-small", "insert-full", "occupancy", "process-active", "process-dense", "cell-cycle",
+    "scale",
 };
 
 constexpr double kResolution = 0.025;
@@ -56,12 +57,6 @@ using BenchClock = std::chrono::steady_clock;
 
 double us_since(BenchClock::time_point t0) {
   return std::chrono::duration<double, std::micro>(BenchClock::now() - t0).count();
-}
-
-std::size_t peak_rss_bytes() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<std::size_t>(u.ru_maxrss) * 1024;  // Linux reports KiB
 }
 
 // --- clouds -----------------------------------------------------------------------------------
@@ -369,6 +364,8 @@ class Bench {
         occupancy(report);
       } else if (w == "process-active" || w == "process-dense") {
         process(report, w == "process-dense");
+      } else if (w == "cell-cycle") {
+        cell_cycle(report);
       } else if (w == "scale") {
         scale(report);
       }
@@ -401,6 +398,7 @@ class Bench {
     }
     if (selected("process-active")) s += reps(200) * 0.0006;
     if (selected("process-dense")) s += 2.0 + reps(20) * 0.05 + reps(200) * 0.002;
+    if (selected("cell-cycle")) s += 2 * (reps(300) + kCellWarmup) * kCellCycleEstimateS;
     if (selected("scale")) s += scale_plan_s();
     return s;
   }
@@ -408,6 +406,18 @@ class Bench {
     double s = 0.0;
     for (double pts : {1e4, 4.4e4, 2.9e5, 1e6}) s += 5 * 2 * reps(20) * pts * 1.2e-8;
     return s;
+  }
+
+  // The full three-sensor cell, with 1 and 2 threads: the full cycle against its 5 ms target.
+  static constexpr int kCellWarmup = 30;
+  void cell_cycle(BenchReport& report) {
+    for (const int threads : {1, 2}) {
+      WorkloadResult r = cell_cycle_workload(threads, kCellWarmup, reps(300), *progress_);
+      report.targets.push_back({fmt::format("cell-cycle ({} thread{}): full cycle p99", threads,
+                                            threads == 1 ? "" : "s"),
+                                r.cycle_us.p99 * 1e-3, "<=", 5.0, "ms"});
+      report.workloads.push_back(std::move(r));
+    }
   }
 
   const Cloud& small_cloud() {

@@ -112,12 +112,6 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
       super_blocks_.size() * sizeof(std::uint32_t) + super_capacity * 2 * sizeof(std::uint32_t);
 }
 
-std::uint32_t BlockStore::find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
-  const std::uint32_t s = super_of_[super_index(bx, by, bz)];
-  if (s == kNone) return kNone;
-  return super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
-}
-
 void BlockStore::reclaim() {
   for (std::size_t i = live_count_; i-- > 0;) {
     if (active_mask_[live_[i]] == 0) release(live_[i]);
@@ -125,9 +119,7 @@ void BlockStore::reclaim() {
 }
 
 void BlockStore::make_room(std::size_t blocks) {
-  const bool short_of_blocks = free_count_ < blocks;
-  const bool short_of_supers = super_free_count_ < blocks && super_free_.size() < super_of_.size();
-  if ((short_of_blocks || short_of_supers) && !has_persistent_) reclaim();
+  if (needs_room(blocks)) reclaim();
 }
 
 std::uint32_t BlockStore::allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {

@@ -108,8 +108,21 @@ class BlockStore {
   /// cycle holds nothing, so when the pool runs short such blocks go back to it. O(live blocks),
   /// and only when the pool is short. Call it where no allocated block awaits its first touch.
   void make_room(std::size_t blocks);
-  /// The block at those coordinates, or kNone (never allocates).
-  std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const;
+  /// Whether make_room(blocks) would hand blocks back to the pool (invalidating the numbers of
+  /// blocks found but not yet touched this cycle).
+  bool needs_room(std::size_t blocks) const {
+    const bool short_of_blocks = free_count_ < blocks;
+    const bool short_of_supers =
+        super_free_count_ < blocks && super_free_.size() < super_of_.size();
+    return (short_of_blocks || short_of_supers) && !has_persistent_;
+  }
+  /// The block at those coordinates, or kNone (never allocates; safe to call from several
+  /// threads while nothing allocates).
+  std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+    const std::uint32_t s = super_of_[super_index(bx, by, bz)];
+    if (s == kNone) return kNone;
+    return super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
+  }
   std::array<std::uint32_t, 3> block_coords(std::uint32_t block) const { return coords_[block]; }
   std::span<const std::uint32_t> live_blocks() const { return {live_.get(), live_count_}; }
 
@@ -130,6 +143,7 @@ class BlockStore {
   }
   /// touch() for many voxels at once: slots[k] (or kNone) becomes the voxel's active number.
   /// The caller checked the active set has room for all of them.
+  static constexpr std::size_t kTouchAhead = 16;
   void touch_all(std::uint32_t* slots, std::size_t n) {
     // Counters in locals: stored through the tables' pointers they would be reloaded per voxel.
     std::size_t active = active_count_, touched = touched_count_;
@@ -137,9 +151,12 @@ class BlockStore {
     std::uint32_t* ids = active_id_.get();
     std::uint32_t* slot_of_id = active_slot_.get();
     std::uint32_t* touched_blocks = touched_.get();
-    for (std::size_t k = 0; k < n; ++k) {
+    const auto step = [&](std::size_t k) {
+      // The id table is large and visited out of order: fetch a few voxels ahead (a prefetch
+      // never faults, so the look-ahead needs no bounds check beyond the array's).
+      if (k + kTouchAhead < n) __builtin_prefetch(ids + slots[k + kTouchAhead], 1);
       const std::uint32_t slot = slots[k];
-      if (slot == kNone) continue;
+      if (slot == kNone) return;
       const std::uint32_t block = block_of(slot);
       const Mask bit = Mask{1} << local_of(slot);
       const Mask mask = masks[block];
@@ -152,7 +169,8 @@ class BlockStore {
       slot_of_id[id] = slot;
       active += !seen;
       slots[k] = id;
-    }
+    };
+    for (std::size_t k = 0; k < n; ++k) step(k);
     active_count_ = active;
     touched_count_ = touched;
   }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "sensorclouds/core/binding.hpp"
@@ -65,10 +66,11 @@ class InserterNode {
   const std::vector<BoundSlot>& slots() const { return slots_; }
 
   /// Runs the kernel on points [begin, begin + count) of a frame whose data columns are given
-  /// per slot (null for slots that are not data inputs).
+  /// per slot (null for slots that are not data inputs), into staging entries [offset,
+  /// offset + count).
   virtual void run(const void* const* data_columns, std::size_t begin, std::size_t count,
-                   Staging& staging, const InsertContext& ctx,
-                   const Grid::Mapping& mapping) const = 0;
+                   Staging& staging, const InsertContext& ctx, const Grid::Mapping& mapping,
+                   std::size_t offset = 0) const = 0;
 
   /// An expanding inserter touches a variable number of voxels per point (a ray traversal
   /// touches every voxel it crosses): it runs through run_expanding() instead of run(), and
@@ -105,27 +107,33 @@ class PointInserterNode final : public InserterNode {
         inserter_(inserter) {}
 
   void run(const void* const* data_columns, std::size_t begin, std::size_t count, Staging& staging,
-           const InsertContext& context, const Grid::Mapping& grid_mapping) const override {
-    // Local copies: the kernel's float stores could otherwise alias them, forcing a reload of
-    // the pose and the grid mapping for every point.
+           const InsertContext& context, const Grid::Mapping& grid_mapping,
+           std::size_t offset) const override {
+    // Local copies: the kernel's stores (a byte store may alias anything) could otherwise alias
+    // them, forcing a reload of the module, the pose, the grid mapping and the staging
+    // pointers for every point, and keeping the loop from vectorising.
+    // (A module that is not trivially copyable, e.g. one holding a field name, is used in place.)
+    using Local = std::conditional_t<std::is_trivially_copyable_v<I>, const I, const I&>;
+    Local inserter = inserter_;
     const InsertContext ctx = context;
     const Grid::Mapping mapping = grid_mapping;
+    std::int32_t* const ix = staging.ix.data();
     PointInput<C> in;
     PointOutput<C> out;
     for (std::size_t i = 0; i < C::size; ++i) {
       in.columns_[i] = data_columns[i];
       out.columns_[i] = staging.values[i].empty() ? nullptr : staging.values[i].data();
     }
-    out.ix_ = staging.ix.data();
+    out.ix_ = ix;
     out.iy_ = staging.iy.data();
     out.iz_ = staging.iz.data();
     out.mapping_ = &mapping;
 #pragma GCC ivdep
     for (std::size_t k = 0; k < count; ++k) {
       in.index_ = begin + k;
-      out.index_ = k;
-      staging.ix[k] = kNotPlaced;
-      inserter_(in, out, ctx);
+      out.index_ = offset + k;
+      ix[offset + k] = kNotPlaced;
+      inserter(in, out, ctx);
     }
   }
 

@@ -69,6 +69,8 @@ struct Pipeline::Impl {
     std::size_t device;
     std::shared_ptr<const InserterNode> node;
     std::unique_ptr<Staging> staging;
+    // Several threads: large frames go through this wider staging area in parallel passes.
+    std::unique_ptr<Staging> wide;
     std::vector<Feed> feeds;
     std::vector<const void*> data_columns;
   };
@@ -91,14 +93,19 @@ struct Pipeline::Impl {
   std::vector<std::optional<std::size_t>> projection_device;
   std::vector<Step> order;
   std::size_t staging_bytes = 0;
+  // Per executor thread: what the parallel passes of a wide insert dropped, and the voxels
+  // whose block they did not find.
+  std::vector<InsertCounts> thread_counts;
+  std::vector<std::size_t> thread_missing;
 };
 
 namespace {
 
 // Ray inserters on grids up to this size keep one bit per grid voxel (16 MiB at 512^3).
 constexpr std::size_t kDenseRayBitsMaxN = 512;
-
-void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts);
+// With several threads, frames of more than one chunk run in parallel passes over this many
+// points at a time (coarse, so the threads hand off a few times per frame only).
+constexpr std::size_t kWideEntries = 16 * Staging::kChunk;
 
 // Why a point the kernel left with a negative index was dropped.
 void count_drop(std::int32_t x, InsertCounts& counts) {
@@ -107,56 +114,67 @@ void count_drop(std::int32_t x, InsertCounts& counts) {
   counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
 }
 
-// Turns the voxel indices a kernel left in the staging area into active-set numbers,
-// allocating blocks on first use; counts what is dropped and why.
-void resolve_ids(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts) {
+// Block coordinates and local index of a voxel index.
+std::uint32_t local_index(std::int32_t x, std::int32_t y, std::int32_t z) {
   constexpr int e = BlockStore::kEdgeBits;
   constexpr std::int32_t m = BlockStore::kEdge - 1;
-  store.make_room(count);
-  // Fast path: the active set has room for the whole chunk, so touching needs no checks.
-  if (store.active_count() + count > store.active_capacity())
-    return resolve_ids_checked(store, st, count, counts);
-  // Pass 1: each point's slot (block and voxel in it).
-  for (std::size_t k = 0; k < count; ++k) {
+  return static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e));
+}
+
+// A wide insert's marker for a voxel whose block was not found by the parallel pass.
+constexpr std::uint32_t kMissing = BlockStore::kNone - 1;
+
+// Entries [begin, end): each voxel's slot where its block exists (read-only, so several threads
+// may run it at once), kMissing where not, kNone for dropped points (counted).
+std::size_t find_slots(const BlockStore& store, Staging& st, std::size_t begin, std::size_t end,
+                       InsertCounts& counts) {
+  constexpr int e = BlockStore::kEdgeBits;
+  std::size_t missing = 0;
+  for (std::size_t k = begin; k < end; ++k) {
     const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
     std::uint32_t slot = BlockStore::kNone;
     if ((x | y | z) >= 0) [[likely]] {
-      const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
-                                                     static_cast<std::uint32_t>(y >> e),
-                                                     static_cast<std::uint32_t>(z >> e));
-      if (b != BlockStore::kNone) [[likely]] {
-        slot = BlockStore::slot_of(
-            b, static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
-      } else {
-        ++counts.overflow;
-      }
+      const std::uint32_t b =
+          store.find(static_cast<std::uint32_t>(x >> e), static_cast<std::uint32_t>(y >> e),
+                     static_cast<std::uint32_t>(z >> e));
+      slot = b == BlockStore::kNone ? kMissing : BlockStore::slot_of(b, local_index(x, y, z));
+      missing += b == BlockStore::kNone;
     } else {
       count_drop(x, counts);
     }
     st.ids[k] = slot;
   }
-  // Pass 2: slots to active-set numbers.
-  store.touch_all(st.ids.data(), count);
+  return missing;
 }
 
-void resolve_ids_checked(BlockStore& store, Staging& st, std::size_t count, InsertCounts& counts) {
+// Serially, after find_slots(): the missing blocks allocated (all lookups redone when making
+// room hands untouched blocks back), then every slot turned into its active-set number.
+void allocate_and_touch(BlockStore& store, Staging& st, std::size_t count, std::size_t missing,
+                        InsertCounts& counts) {
   constexpr int e = BlockStore::kEdgeBits;
-  constexpr std::int32_t m = BlockStore::kEdge - 1;
-  for (std::size_t k = 0; k < count; ++k) {
-    const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
-    st.ids[k] = BlockStore::kNone;
-    if ((x | y | z) < 0) {
-      count_drop(x, counts);
-      continue;
+  if (missing > 0) {
+    const bool redo = store.needs_room(missing);
+    if (redo) store.make_room(missing);
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::uint32_t slot = st.ids[k];
+      if (slot == BlockStore::kNone || (!redo && slot != kMissing)) continue;
+      const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
+      const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
+                                                     static_cast<std::uint32_t>(y >> e),
+                                                     static_cast<std::uint32_t>(z >> e));
+      counts.overflow += b == BlockStore::kNone;
+      st.ids[k] = b == BlockStore::kNone ? BlockStore::kNone
+                                         : BlockStore::slot_of(b, local_index(x, y, z));
     }
-    const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
-                                                   static_cast<std::uint32_t>(y >> e),
-                                                   static_cast<std::uint32_t>(z >> e));
-    const std::uint32_t id =
-        b == BlockStore::kNone
-            ? BlockStore::kNone
-            : store.touch(b,
-                          static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e)));
+  }
+  if (store.active_count() + count <= store.active_capacity()) {
+    store.touch_all(st.ids.data(), count);
+    return;
+  }
+  for (std::size_t k = 0; k < count; ++k) {
+    const std::uint32_t slot = st.ids[k];
+    if (slot == BlockStore::kNone) continue;
+    const std::uint32_t id = store.touch(BlockStore::block_of(slot), BlockStore::local_of(slot));
     counts.overflow += id == BlockStore::kNone;
     st.ids[k] = id;
   }
@@ -172,6 +190,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
   Impl& im = *impl_;
   im.devices = std::move(devices);
   im.frames.resize(im.devices.size());
+  im.thread_counts.resize(static_cast<std::size_t>(executor_.threads()));
+  im.thread_missing.resize(static_cast<std::size_t>(executor_.threads()));
   for (auto& p : processors) {
     im.processors.push_back(std::move(p));
     im.projection_device.push_back(std::nullopt);
@@ -223,6 +243,7 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
           {d,
            node,
            std::make_unique<Staging>(node->slots().size(), node->staging_capacity(grid_.n())),
+           nullptr,
            {},
            std::vector<const void*>(node->slots().size(), nullptr)});
       inserter_stats_.push_back({dev.name(), node->module(), {}, {}});
@@ -518,7 +539,7 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
       extra_types.push_back(fields_[field_index.at(f)].type);
     }
     p->bind(std::move(slot_columns), std::move(extra_columns), std::move(extra_types));
-    p->reserve(options.active_capacity);
+    p->reserve(options.active_capacity, executor_.threads());
   }
   for (auto& st : im.inserts) {
     const auto& slots = st.node->slots();
@@ -528,6 +549,15 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
       im.staging_bytes += st.staging->values[j].size();
     }
     im.staging_bytes += st.staging->capacity * 4 * sizeof(std::uint32_t);
+    if (executor_.threads() > 1 && !st.node->expanding()) {
+      st.wide = std::make_unique<Staging>(slots.size(), kWideEntries);
+      for (std::size_t j = 0; j < slots.size(); ++j) {
+        if (slots[j].role != Role::model_out) continue;
+        st.wide->values[j].assign(st.wide->capacity * size_of(slots[j].type), std::byte{0});
+        im.staging_bytes += st.wide->values[j].size();
+      }
+      im.staging_bytes += st.wide->capacity * 4 * sizeof(std::uint32_t);
+    }
     if (st.node->expanding()) {
       // Voxels already staged this cycle: one bit per grid voxel (per thread) on small grids,
       // per pool block on large ones.
@@ -628,13 +658,60 @@ void Pipeline::run_inserter(std::size_t index) {
     c.inserted = c.points - (c.non_finite + c.out_of_grid + c.not_placed);
     return;
   }
-  for (std::size_t begin = 0; begin < frame->count; begin += Staging::kChunk) {
-    const std::size_t m = std::min(Staging::kChunk, frame->count - begin);
-    step.node->run(step.data_columns.data(), begin, m, st, ctx, grid_.mapping());
-    resolve_ids(*store_, st, m, c);
-    feed_aggregators(m);
+  if (step.wide && frame->count > Staging::kChunk) {
+    run_wide(index, frame->count, ctx, c);
+  } else {
+    for (std::size_t begin = 0; begin < frame->count; begin += Staging::kChunk) {
+      const std::size_t m = std::min(Staging::kChunk, frame->count - begin);
+      step.node->run(step.data_columns.data(), begin, m, st, ctx, grid_.mapping());
+      allocate_and_touch(*store_, st, m, find_slots(*store_, st, 0, m, c), c);
+      feed_aggregators(m);
+    }
   }
   c.inserted = c.points - c.dropped();
+}
+
+// The same result as the chunk loop, in three passes per wide slice: the kernel and the block
+// lookups in parallel, the allocations and active-set numbers in point order on one thread,
+// then each aggregator on its own thread (they govern disjoint fields).
+void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertContext& ctx,
+                        InsertCounts& c) {
+  const Impl::InsertStep& step = impl_->inserts[index];
+  Staging& w = *step.wide;
+  const Grid::Mapping& mapping = grid_.mapping();
+  for (std::size_t base = 0; base < points; base += w.capacity) {
+    const std::size_t m = std::min(w.capacity, points - base);
+    const std::size_t chunks = (m + Staging::kChunk - 1) / Staging::kChunk;
+    std::fill(impl_->thread_counts.begin(), impl_->thread_counts.end(), InsertCounts{});
+    std::fill(impl_->thread_missing.begin(), impl_->thread_missing.end(), 0);
+    executor_.parallel_for(chunks, 4, [&](std::size_t c0, std::size_t c1) {
+      const auto t = static_cast<std::size_t>(executor_.thread_index());
+      for (std::size_t ch = c0; ch < c1; ++ch) {
+        const std::size_t off = ch * Staging::kChunk;
+        const std::size_t n = std::min(Staging::kChunk, m - off);
+        step.node->run(step.data_columns.data(), base + off, n, w, ctx, mapping, off);
+        impl_->thread_missing[t] += find_slots(*store_, w, off, off + n, impl_->thread_counts[t]);
+      }
+    });
+    std::size_t missing = 0;
+    for (std::size_t t = 0; t < impl_->thread_counts.size(); ++t) {
+      c += impl_->thread_counts[t];
+      missing += impl_->thread_missing[t];
+    }
+    allocate_and_touch(*store_, w, m, missing, c);
+    executor_.parallel_for(step.feeds.size(), 1, [&](std::size_t f0, std::size_t f1) {
+      for (std::size_t f = f0; f < f1; ++f) {
+        const Impl::Feed& feed = step.feeds[f];
+        std::array<const void*, 3> values{};
+        for (std::size_t g = 0; g < 3; ++g) {
+          values[g] = feed.staging_slot[g] < 0
+                          ? nullptr
+                          : w.values[static_cast<std::size_t>(feed.staging_slot[g])].data();
+        }
+        feed.node->accumulate(*store_, w.ids.data(), m, values.data(), ctx.weight);
+      }
+    });
+  }
 }
 
 void Pipeline::execute() {

@@ -101,6 +101,7 @@ class Pipeline {
  private:
   struct Impl;
   void run_inserter(std::size_t step);
+  void run_wide(std::size_t step, std::size_t points, const InsertContext& ctx, InsertCounts& c);
   void reset();
 
   Grid grid_;

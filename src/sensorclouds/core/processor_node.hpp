@@ -37,8 +37,9 @@ class ProcessorNode {
   virtual void bind(std::vector<std::size_t> slot_columns, std::vector<std::size_t> extra_columns,
                     std::vector<FieldType> extra_types) = 0;
   virtual void run(BlockStore& store, const Grid& grid, Executor& executor) = 0;
-  /// Called once at build, after bind(), with the active set's capacity.
-  virtual void reserve(std::size_t /*active_capacity*/) {}
+  /// Called once at build, after bind(), with the active set's capacity and the number of
+  /// threads the pipeline's executor runs.
+  virtual void reserve(std::size_t /*active_capacity*/, int /*threads*/) {}
 
  protected:
   void rename(std::string name) { module_ = std::move(name); }

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "sensorclouds/core/frame.hpp"
+#include "sensorclouds/core/grid.hpp"
 #include "sensorclouds/core/intrinsics.hpp"
 #include "sensorclouds/core/processor_node.hpp"
 
@@ -89,26 +90,35 @@ class ProjectionNodeImpl final : public ProjectionNode {
   explicit ProjectionNodeImpl(const P& module)
       : ProjectionNode(std::string(module_name<P>()),
                        bind_slots<C>(module_name<P>(), bindings_of(module)), {},
-                       ProcessorScope::active, false),
+                       ProcessorScope::active, true),
         module_(module) {
-    const PinholeIntrinsics& k = module_.intrinsics;
-    depth_.assign(k.pixel_count(), std::numeric_limits<float>::infinity());
-    pixel_of_.clear();
+    reserve(0, 1);
   }
 
   void bind(std::vector<std::size_t> slot_columns, std::vector<std::size_t>,
             std::vector<FieldType>) override {
     slot_columns_ = std::move(slot_columns);
   }
-  /// Scratch sized for the active set, at build.
-  void reserve(std::size_t active_capacity) override { pixel_of_.resize(active_capacity); }
+  /// Scratch sized for the active set, and one depth buffer and one set of counts per thread,
+  /// at build.
+  void reserve(std::size_t active_capacity, int threads) override {
+    threads_ = static_cast<std::size_t>(std::max(1, threads));
+    pixels_ = module_.intrinsics.pixel_count();
+    depth_.assign(threads_ * pixels_, std::numeric_limits<float>::infinity());
+    thread_counts_.assign(threads_, ProjectionCounts{});
+    pixel_of_.resize(active_capacity);
+    z_of_.resize(active_capacity);
+  }
 
-  void run(BlockStore& store, const Grid& grid, Executor&) override {
+  void run(BlockStore& store, const Grid& grid, Executor& executor) override {
     counts_ = {};
     const std::size_t n = store.active_count();
     // Without an image this cycle every voxel's outputs keep their reset value.
     const auto clear_all = [&] {
-      for_each_voxel(store, grid, n, [](VoxelView<C>& v, std::size_t) { v.clear_frame_outputs(); });
+      executor.parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+        for_each_voxel(store, grid, begin, end,
+                       [](VoxelView<C>& v, std::size_t) { v.clear_frame_outputs(); });
+      });
     };
     if (frame_ == nullptr) return clear_all();
     counts_.frames = 1;
@@ -128,61 +138,119 @@ class ProjectionNodeImpl final : public ProjectionNode {
     const Eigen::Vector3f t = T_sensor_world_.translation().cast<float>();
     const auto fx = static_cast<float>(k.fx), fy = static_cast<float>(k.fy);
     const auto cx = static_cast<float>(k.cx), cy = static_cast<float>(k.cy);
-    const auto w = static_cast<std::int64_t>(k.width), h = static_cast<std::int64_t>(k.height);
+    const auto w = static_cast<std::int64_t>(k.width);
+    const std::int32_t w32 = k.width, h32 = k.height;
+    const auto wf = static_cast<float>(k.width), hf = static_cast<float>(k.height);
     // Half a voxel's footprint in pixels at depth z is about r * f / (2 z).
     const float half_voxel = static_cast<float>(grid.resolution_m()) * 0.5f * std::max(fx, fy);
-    std::fill(depth_.begin(), depth_.end(), std::numeric_limits<float>::infinity());
-    // Pass 1: every voxel's footprint into the depth buffer.
-    for_each_voxel(store, grid, n, [&](VoxelView<C>& v, std::size_t id) {
-      const Eigen::Vector3f p(v.template read<"x">(), v.template read<"y">(),
-                              v.template read<"z">());
-      pixel_of_[id] = kNoPixel;
-      const Eigen::Vector3f q = R * p + t;
-      if (!(q.z() > 0.0f)) return;  // behind the camera, or NaN
-      const float u = fx * q.x() / q.z() + cx, vv = fy * q.y() / q.z() + cy;
-      const float ur = std::round(u), vr = std::round(vv);
-      if (!(ur >= 0.0f && vr >= 0.0f && ur < static_cast<float>(w) && vr < static_cast<float>(h)))
-        return;
-      const auto pu = static_cast<std::int64_t>(ur), pv = static_cast<std::int64_t>(vr);
-      pixel_of_[id] = static_cast<std::uint32_t>(pv * w + pu);
-      // The pixels whose centres the voxel covers (at least its own).
-      const float half = half_voxel / q.z();
-      const std::int64_t u0 =
-          std::max<std::int64_t>(0, std::min(pu, static_cast<std::int64_t>(std::ceil(u - half))));
-      const std::int64_t u1 = std::min<std::int64_t>(
-          w - 1, std::max(pu, static_cast<std::int64_t>(std::floor(u + half))));
-      const std::int64_t v0 =
-          std::max<std::int64_t>(0, std::min(pv, static_cast<std::int64_t>(std::ceil(vv - half))));
-      const std::int64_t v1 = std::min<std::int64_t>(
-          h - 1, std::max(pv, static_cast<std::int64_t>(std::floor(vv + half))));
-      for (std::int64_t y = v0; y <= v1; ++y) {
-        float* row = depth_.data() + y * w;
-        for (std::int64_t x = u0; x <= u1; ++x) row[x] = std::min(row[x], q.z());
+    // Threads beyond the executor's (a pipeline built for fewer) share the last buffer's slot.
+    const auto thread_slot = [&] {
+      return std::min(static_cast<std::size_t>(executor.thread_index()), threads_ - 1);
+    };
+    const std::size_t buffers = std::min(threads_, static_cast<std::size_t>(executor.threads()));
+    std::fill(depth_.begin(), depth_.begin() + static_cast<std::ptrdiff_t>(buffers * pixels_),
+              std::numeric_limits<float>::infinity());
+    // Pass 1: every voxel's footprint into its thread's depth buffer, a batch at a time: the
+    // projection of a batch in one branch-free loop, then its footprints.
+    const std::array<const float*, 3> xyz = dense_position(store);
+    // R (column-major) and t as plain scalars, which the batch loop below keeps in registers.
+    const float r0 = R(0, 0), r1 = R(1, 0), r2 = R(2, 0), r3 = R(0, 1), r4 = R(1, 1),
+                r5 = R(2, 1), r6 = R(0, 2), r7 = R(1, 2), r8 = R(2, 2);
+    const float tx = t.x(), ty = t.y(), tz = t.z();
+    executor.parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+      float* depth = depth_.data() + thread_slot() * pixels_;
+      // Copies in locals: as captured references, the stores below could alias them, which
+      // keeps the batch loop from vectorising.
+      const float c0 = r0, c1 = r1, c2 = r2, c3 = r3, c4 = r4, c5 = r5, c6 = r6, c7 = r7, c8 = r8;
+      const float sx = tx, sy = ty, sz = tz, gx = fx, gy = fy, ox = cx, oy = cy, wl = wf, hl = hf;
+      const float half_voxel_px = half_voxel;
+      const std::int32_t wi = w32, hi = h32;
+      alignas(64) float bx[kBatch], by[kBatch], bz[kBatch];
+      alignas(64) std::int32_t bu0[kBatch], bu1[kBatch], bv0[kBatch], bv1[kBatch];
+      for (std::size_t b0 = begin; b0 < end; b0 += kBatch) {
+        const std::size_t m = std::min(kBatch, end - b0);
+        std::uint32_t* const pixel_out = pixel_of_.data() + b0;
+        float* const z_out = z_of_.data() + b0;
+        if (xyz[0] != nullptr) {
+          std::copy_n(xyz[0] + b0, m, bx);
+          std::copy_n(xyz[1] + b0, m, by);
+          std::copy_n(xyz[2] + b0, m, bz);
+        } else {
+          for_each_voxel(store, grid, b0, b0 + m, [&](VoxelView<C>& v, std::size_t id) {
+            bx[id - b0] = v.template read<"x">();
+            by[id - b0] = v.template read<"y">();
+            bz[id - b0] = v.template read<"z">();
+          });
+        }
+        for (std::size_t j = 0; j < m; ++j) {
+          // R * p + t in scalars (an Eigen temporary keeps the loop from vectorising).
+          const float qx = c0 * bx[j] + c3 * by[j] + c6 * bz[j] + sx;
+          const float qy = c1 * bx[j] + c4 * by[j] + c7 * bz[j] + sy;
+          const float qz = c2 * bx[j] + c5 * by[j] + c8 * bz[j] + sz;
+          const bool ahead = qz > 0.0f;  // false behind the camera, or for NaN
+          const float inv_z = 1.0f / (ahead ? qz : 1.0f);
+          // Clamped a little beyond the image (NaN to its lower bound) so that the conversions
+          // below are defined; the clamped values land outside the image.
+          const float u = std::min(std::max(-2.0f, gx * qx * inv_z + ox), wl + 2.0f);
+          const float v = std::min(std::max(-2.0f, gy * qy * inv_z + oy), hl + 2.0f);
+          const std::int32_t pu = floor_to_int(u + 0.5f), pv = floor_to_int(v + 0.5f);
+          const bool inside = ahead & (pu >= 0) & (pv >= 0) & (pu < wi) & (pv < hi);
+          // The pixels whose centres the voxel covers (at least its own).
+          const float half = std::min(half_voxel_px * inv_z, wl + hl);
+          bu0[j] = std::max(0, std::min(pu, -floor_to_int(half - u)));
+          bu1[j] = std::min(wi - 1, std::max(pu, floor_to_int(u + half)));
+          bv0[j] = std::max(0, std::min(pv, -floor_to_int(half - v)));
+          bv1[j] = std::min(hi - 1, std::max(pv, floor_to_int(v + half)));
+          pixel_out[j] = inside ? static_cast<std::uint32_t>(pv * wi + pu) : kNoPixel;
+          z_out[j] = qz;
+        }
+        for (std::size_t j = 0; j < m; ++j) {
+          if (pixel_of_[b0 + j] == kNoPixel) continue;
+          const float z = z_of_[b0 + j];
+          for (std::int32_t y = bv0[j]; y <= bv1[j]; ++y) {
+            float* row = depth + static_cast<std::ptrdiff_t>(y) * wi;
+            for (std::int32_t x = bu0[j]; x <= bu1[j]; ++x) row[x] = std::min(row[x], z);
+          }
+        }
       }
     });
+    // The nearest depth at each pixel over all threads' buffers (a minimum: the order in which
+    // the threads ran does not matter).
+    for (std::size_t b = 1; b < buffers; ++b) {
+      const float* other = depth_.data() + b * pixels_;
+      for (std::size_t i = 0; i < pixels_; ++i) depth_[i] = std::min(depth_[i], other[i]);
+    }
     // Pass 2: the visible voxels sample the image.
     const float margin = module_.occlusion_margin_m;
-    for_each_voxel(store, grid, n, [&](VoxelView<C>& v, std::size_t id) {
-      v.clear_frame_outputs();
-      const std::uint32_t pixel = pixel_of_[id];
-      if (pixel == kNoPixel) {
-        ++counts_.outside;
-        return;
-      }
-      const Eigen::Vector3f p(v.template read<"x">(), v.template read<"y">(),
-                              v.template read<"z">());
-      const float z = (R * p + t).z();
-      if (z > depth_[pixel] + margin) {
-        ++counts_.occluded;
-        return;
-      }
-      px.index_ = pixel;
-      px.u_ = static_cast<std::uint32_t>(pixel % static_cast<std::uint32_t>(w));
-      px.v_ = static_cast<std::uint32_t>(pixel / static_cast<std::uint32_t>(w));
-      px.depth_ = z;
-      module_(v, px);
-      ++counts_.sampled;
+    std::fill(thread_counts_.begin(), thread_counts_.end(), ProjectionCounts{});
+    executor.parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+      ProjectionCounts& counts = thread_counts_[thread_slot()];
+      PixelInput<C> pixel_in = px;
+      for_each_voxel(store, grid, begin, end, [&](VoxelView<C>& v, std::size_t id) {
+        v.clear_frame_outputs();
+        const std::uint32_t pixel = pixel_of_[id];
+        if (pixel == kNoPixel) {
+          ++counts.outside;
+          return;
+        }
+        const float z = z_of_[id];
+        if (z > depth_[pixel] + margin) {
+          ++counts.occluded;
+          return;
+        }
+        pixel_in.index_ = pixel;
+        pixel_in.u_ = static_cast<std::uint32_t>(pixel % static_cast<std::uint32_t>(w));
+        pixel_in.v_ = static_cast<std::uint32_t>(pixel / static_cast<std::uint32_t>(w));
+        pixel_in.depth_ = z;
+        module_(v, pixel_in);
+        ++counts.sampled;
+      });
     });
+    for (const ProjectionCounts& c : thread_counts_) {
+      counts_.sampled += c.sampled;
+      counts_.occluded += c.occluded;
+      counts_.outside += c.outside;
+    }
     totals_.frames += 1;
     totals_.sampled += counts_.sampled;
     totals_.occluded += counts_.occluded;
@@ -191,9 +259,30 @@ class ProjectionNodeImpl final : public ProjectionNode {
 
  private:
   static constexpr std::uint32_t kNoPixel = 0xffffffffu;
+  // Voxels per parallel range: coarse, so the two threads hand off rarely.
+  static constexpr std::size_t kGrain = 16384;
+
+  // Voxels per batch of pass 1.
+  static constexpr std::size_t kBatch = 256;
+
+  /// The x, y, z columns when all three are frame fields (indexed by the active number), else
+  /// nulls.
+  std::array<const float*, 3> dense_position(const BlockStore& store) const {
+    constexpr std::array<std::size_t, 3> slot = {C::template index_of<Role::model_in, "x">(),
+                                                 C::template index_of<Role::model_in, "y">(),
+                                                 C::template index_of<Role::model_in, "z">()};
+    std::array<const float*, 3> out{};
+    for (std::size_t a = 0; a < 3; ++a) {
+      const std::size_t c = slot_columns_[slot[a]];
+      if (!store.is_frame(c)) return {};
+      out[a] = reinterpret_cast<const float*>(store.frame_column(c));
+    }
+    return out;
+  }
 
   template <class F>
-  void for_each_voxel(BlockStore& store, const Grid& grid, std::size_t n, const F& f) {
+  void for_each_voxel(BlockStore& store, const Grid& grid, std::size_t begin, std::size_t end,
+                      const F& f) const {
     VoxelView<C> v;
     v.grid_ = &grid;
     v.store_ = &store;
@@ -206,7 +295,7 @@ class ProjectionNodeImpl final : public ProjectionNode {
     }
     const auto slots_of_id = store.active_slots();
     std::uint32_t block = BlockStore::kNone;
-    for (std::size_t id = 0; id < n; ++id) {
+    for (std::size_t id = begin; id < end; ++id) {
       const std::uint32_t slot = slots_of_id[id];
       if (BlockStore::block_of(slot) != block) {
         block = BlockStore::block_of(slot);
@@ -224,8 +313,12 @@ class ProjectionNodeImpl final : public ProjectionNode {
 
   P module_;
   std::vector<std::size_t> slot_columns_;
-  std::vector<float> depth_;
-  std::vector<std::uint32_t> pixel_of_;
+  std::size_t threads_ = 1;
+  std::size_t pixels_ = 0;
+  std::vector<float> depth_;  // threads_ buffers of pixels_ each
+  std::vector<ProjectionCounts> thread_counts_;
+  std::vector<std::uint32_t> pixel_of_;  // per active voxel: its pixel, or kNoPixel
+  std::vector<float> z_of_;              // per active voxel: its depth along the optical axis
 };
 
 }  // namespace sc

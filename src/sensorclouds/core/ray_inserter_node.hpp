@@ -39,7 +39,7 @@ class RayInserterNode final : public InserterNode {
         inserter_(inserter) {}
 
   void run(const void* const*, std::size_t, std::size_t, Staging&, const InsertContext&,
-           const Grid::Mapping&) const override {}
+           const Grid::Mapping&, std::size_t) const override {}
 
   bool expanding() const override { return true; }
   // Room for many rays per pass; one traversal crosses at most 3n voxel borders.

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <span>
+#include <type_traits>
 #include <utility>
 
 #include "sensorclouds/core/block_store.hpp"
@@ -121,7 +122,13 @@ class PointInput {
     static_assert(i < C::size,
                   "read<>(): field not declared as a data input in the module's contract");
     using T = typename C::template slot_type<i>;
-    return static_cast<const T*>(columns_[i])[index_];
+    if constexpr (std::is_same_v<T, Vec3f>) {
+      // Component by component: a whole-struct load keeps the point loop from vectorising.
+      const float* f = static_cast<const float*>(columns_[i]) + 3 * index_;
+      return Vec3f{f[0], f[1], f[2]};
+    } else {
+      return static_cast<const T*>(columns_[i])[index_];
+    }
   }
   /// The point's number in its frame (row-major pixel index for images).
   std::size_t index() const { return index_; }
@@ -159,7 +166,15 @@ class PointOutput {
     static_assert(i < C::size,
                   "write<>(): field not declared as a model output in the module's contract");
     using T = typename C::template slot_type<i>;
-    static_cast<T*>(columns_[i])[index_] = static_cast<T>(value);
+    if constexpr (std::is_same_v<T, Vec3f>) {
+      const Vec3f v = value;
+      float* f = static_cast<float*>(columns_[i]) + 3 * index_;
+      f[0] = v.x;
+      f[1] = v.y;
+      f[2] = v.z;
+    } else {
+      static_cast<T*>(columns_[i])[index_] = static_cast<T>(value);
+    }
   }
 
   std::array<void*, C::size> columns_{};

@@ -33,7 +33,8 @@ struct BackProjection {
     // Through int32 (images stay far below 2^31 pixels): int32 -> float vectorises, and size_t
     // -> float does not on baseline x86-64.
     const auto i = static_cast<float>(static_cast<std::int32_t>(index));
-    const float v = std::floor((i + 0.5f) * inv_width);
+    // Truncation is the floor here (the product is positive), and converts without a branch.
+    const auto v = static_cast<float>(static_cast<std::int32_t>((i + 0.5f) * inv_width));
     const float u = i - v * width;
     return {(u - cx) * z * inv_fx, (v - cy) * z * inv_fy, z};
   }

@@ -98,12 +98,22 @@ void apply_noise_and_dropout(const DepthCamera& camera, std::mt19937_64& rng, De
   const double truncation = camera.noise.truncation_sigmas;
   // sigma_coeff / sd of the truncated unit normal: restores the requested standard deviation.
   const double scale = camera.noise.axial_sigma_coeff_per_m / truncated_normal_sd(truncation);
-  NormalSource normal(truncation);
-  for (float& depth : image.depth_m) {
-    const bool dropped = uniform01(rng) < dropout;
-    const double n = normal(rng);
-    const double z_m = depth;  // NaN stays NaN
-    depth = dropped ? kInvalid : static_cast<float>(z_m + scale * z_m * z_m * n);
+  // The truncated normal by inversion: a uniform mapped into [Phi(-k), Phi(k)], then Phi^-1.
+  const double p_lo = std::isfinite(truncation) ? 0.5 * std::erfc(truncation / std::sqrt(2.0))
+                                                : 0.0;
+  const double p_span = 1.0 - 2.0 * p_lo;
+  // Dropout when the word's top 32 bits fall below p * 2^32 (p = 1 drops every pixel).
+  const double drop_threshold = dropout * 0x1.0p32;
+  const std::uint64_t seed = rng();
+  const std::size_t n = image.depth_m.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t word = mix64(seed + (i + 1) * kGoldenGamma);
+    const bool dropped = static_cast<double>(word >> 32) < drop_threshold;
+    // The low 32 bits as a uniform in (0, 1), never 0 or 1.
+    const double u = (static_cast<double>(word & 0xffffffffu) + 0.5) * 0x1.0p-32;
+    const double z_m = image.depth_m[i];  // NaN stays NaN
+    const double noise = normal_quantile(p_lo + u * p_span);
+    image.depth_m[i] = dropped ? kInvalid : static_cast<float>(z_m + scale * z_m * z_m * noise);
   }
 }
 

@@ -63,8 +63,9 @@ struct DepthCamera {
 double true_depth_or_nan(const DepthCamera& camera, const Hit& hit, const Ray& ray, double z_per_t,
                          int u, int v, double min_cos_incidence);
 
-// The random pass of render(), in place on a noiseless image: in raster order, per pixel one draw
-// for the dropout test, then one variate from a NormalSource; NaN pixels stay NaN. Expects the
+// The random pass of render(), in place on a noiseless image: one draw from `rng` seeds a
+// counter-based stream (mix64 of seed + pixel * golden gamma) that gives each pixel its dropout
+// test and its truncated normal variate (by inversion); NaN pixels stay NaN. Expects the
 // parameters render() validates.
 void apply_noise_and_dropout(const DepthCamera& camera, std::mt19937_64& rng, DepthImage& image);
 
