@@ -565,7 +565,9 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
       const auto n = static_cast<std::size_t>(grid_.n());
       if (n <= kDenseRayBitsMaxN) {
         st.staging->dense_sets = static_cast<std::size_t>(executor_.threads());
-        st.staging->dense_bits.assign(st.staging->dense_sets * ((n * n * n + 63) / 64), 0);
+        // One 64-bit word per block of the grid (ray_inserter_node.hpp lays them out so).
+        const std::size_t nb = (n + BlockStore::kEdge - 1) / BlockStore::kEdge;
+        st.staging->dense_bits.assign(st.staging->dense_sets * nb * nb * nb, 0);
         im.staging_bytes += st.staging->dense_bits.size() * sizeof(std::uint64_t);
       } else {
         st.staging->block_bits.assign(options.block_capacity, 0);

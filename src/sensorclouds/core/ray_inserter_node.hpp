@@ -119,11 +119,13 @@ class RayInserterNode final : public InserterNode {
       st.expand_phase = 1;
       st.expand_word = 0;
     }
-    // The collected misses, in memory order (blocks and voxels close together), clearing the
-    // bits for the next cycle.
+    // The collected misses, a block (word) at a time in memory order, clearing the bits for the
+    // next cycle.
+    constexpr int e = BlockStore::kEdgeBits;
+    constexpr std::uint32_t mask = BlockStore::kEdge - 1;
     const std::size_t words = st.dense_bits.size() / st.dense_sets;
     std::size_t i = st.expand_word;
-    const auto nn = static_cast<std::uint64_t>(n);
+    const auto nb = static_cast<std::uint64_t>(dense_blocks_per_axis(n));
     for (; i < words && w.m + 64 <= st.capacity; ++i) {
       std::uint64_t bits = 0;
       for (std::size_t t = 0; t < st.dense_sets; ++t) {
@@ -131,13 +133,15 @@ class RayInserterNode final : public InserterNode {
         st.dense_bits[t * words + i] = 0;
       }
       if (bits == 0) continue;
+      const auto x0 = static_cast<std::int32_t>(i % nb) << e;
+      const auto y0 = static_cast<std::int32_t>(i / nb % nb) << e;
+      const auto z0 = static_cast<std::int32_t>(i / (nb * nb)) << e;
       while (bits != 0) {
-        const std::uint64_t v = i * 64 + static_cast<std::uint64_t>(std::countr_zero(bits));
+        const auto local = static_cast<std::uint32_t>(std::countr_zero(bits));
         bits &= bits - 1;
-        const auto x = static_cast<std::int32_t>(v % nn);
-        const auto y = static_cast<std::int32_t>(v / nn % nn);
-        const auto z = static_cast<std::int32_t>(v / (nn * nn));
-        w.stage(x, y, z, inserter_.miss, false);
+        w.stage(x0 + static_cast<std::int32_t>(local & mask),
+                y0 + static_cast<std::int32_t>(local >> e & mask),
+                z0 + static_cast<std::int32_t>(local >> (2 * e)), inserter_.miss, false);
       }
     }
     st.expand_word = i;
@@ -147,6 +151,11 @@ class RayInserterNode final : public InserterNode {
 
  private:
   static constexpr std::size_t kEntries = std::size_t{1} << 16;
+  /// Blocks per axis of the grid-wide miss bit set (one 64-bit word per block; the pipeline
+  /// sizes the set so).
+  static int dense_blocks_per_axis(int n) {
+    return (n + BlockStore::kEdge - 1) / BlockStore::kEdge;
+  }
 
   static std::int32_t floor_key(double v) {
     // Clamped first so that far points cannot overflow the conversion.
@@ -221,35 +230,38 @@ class RayInserterNode final : public InserterNode {
       value[m++] = v;
     }
 
-    // The traversal over the grid-wide bit set: a voxel index steps by a constant per axis.
+    // The traversal over the grid-wide bit set, laid out by block: one 64-bit word per 4^3
+    // block (bit = the voxel's local index), so a ray stays in one word for a few steps whatever
+    // its direction, and the drain below finds each word's block once.
     void walk_dense(std::int32_t x, std::int32_t y, std::int32_t z, double tx, double ty, double tz,
                     double dx, double dy, double dz, std::int32_t sx, std::int32_t sy,
                     std::int32_t sz, std::int64_t budget, bool skip_first) {
-      const auto nn = static_cast<std::int64_t>(n);
-      std::int64_t i = (z * nn + y) * nn + x;
-      const std::int64_t di = sx, dj = sy * nn, dk = sz * nn * nn;
+      constexpr int e = BlockStore::kEdgeBits;
+      constexpr std::int32_t mask = BlockStore::kEdge - 1;
+      const auto nb = static_cast<std::size_t>(dense_blocks_per_axis(n));
       std::uint64_t* const bitset = dense;
-      const auto visit = [&] { bitset[i >> 6] |= std::uint64_t{1} << (i & 63); };
+      const auto visit = [&] {
+        const std::size_t word =
+            (static_cast<std::size_t>(z >> e) * nb + static_cast<std::size_t>(y >> e)) * nb +
+            static_cast<std::size_t>(x >> e);
+        bitset[word] |= std::uint64_t{1} << ((x & mask) | (y & mask) << e | (z & mask) << (2 * e));
+      };
       if (!skip_first) visit();
       for (; budget > 0; --budget) {
         if (tx < ty) {
           if (tx < tz) {
             x += sx;
             tx += dx;
-            i += di;
           } else {
             z += sz;
             tz += dz;
-            i += dk;
           }
         } else if (ty < tz) {
           y += sy;
           ty += dy;
-          i += dj;
         } else {
           z += sz;
           tz += dz;
-          i += dk;
         }
         if (static_cast<std::uint32_t>(x) >= static_cast<std::uint32_t>(n) ||
             static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
