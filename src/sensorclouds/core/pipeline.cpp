@@ -64,6 +64,17 @@ struct Pipeline::Impl {
   struct Feed {
     const AggregatorNode* node;
     std::array<int, 3> staging_slot{-1, -1, -1};
+
+    /// Folds the first `count` staged entries into the aggregator.
+    void accumulate(BlockStore& store, const Staging& st, std::size_t count, float weight) const {
+      std::array<const void*, 3> values{};
+      for (std::size_t g = 0; g < 3; ++g) {
+        values[g] = staging_slot[g] < 0
+                        ? nullptr
+                        : st.values[static_cast<std::size_t>(staging_slot[g])].data();
+      }
+      node->accumulate(store, st.ids.data(), count, values.data(), weight);
+    }
   };
   struct InsertStep {
     std::size_t device;
@@ -633,15 +644,7 @@ void Pipeline::run_inserter(std::size_t index) {
   ctx.stamp_s = frame->stamp_s;
   Staging& st = *step.staging;
   const auto feed_aggregators = [&](std::size_t m) {
-    for (const Impl::Feed& feed : step.feeds) {
-      std::array<const void*, 3> values{};
-      for (std::size_t g = 0; g < 3; ++g) {
-        values[g] = feed.staging_slot[g] < 0
-                        ? nullptr
-                        : st.values[static_cast<std::size_t>(feed.staging_slot[g])].data();
-      }
-      feed.node->accumulate(*store_, st.ids.data(), m, values.data(), ctx.weight);
-    }
+    for (const Impl::Feed& feed : step.feeds) feed.accumulate(*store_, st, m, ctx.weight);
   };
   c.points = frame->count;
   if (step.node->expanding()) {
@@ -702,16 +705,7 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
     }
     allocate_and_touch(*store_, w, m, missing, c);
     executor_.parallel_for(step.feeds.size(), 1, [&](std::size_t f0, std::size_t f1) {
-      for (std::size_t f = f0; f < f1; ++f) {
-        const Impl::Feed& feed = step.feeds[f];
-        std::array<const void*, 3> values{};
-        for (std::size_t g = 0; g < 3; ++g) {
-          values[g] = feed.staging_slot[g] < 0
-                          ? nullptr
-                          : w.values[static_cast<std::size_t>(feed.staging_slot[g])].data();
-        }
-        feed.node->accumulate(*store_, w.ids.data(), m, values.data(), ctx.weight);
-      }
+      for (std::size_t f = f0; f < f1; ++f) step.feeds[f].accumulate(*store_, w, m, ctx.weight);
     });
   }
 }
