@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <vector>
+#include <limits>
 
 #include "sensorclouds/io/pcd.hpp"
 
@@ -80,6 +82,28 @@ std::string error_of(Read&& read) {
     return std::string("NOT A FileError: ") + error.what();
   }
   return "NO ERROR";
+}
+
+// Floating-point values a file format must carry unchanged: NaN of both signs, infinities,
+// signed zero, a subnormal, the extremes and values without an exact decimal form.
+inline std::vector<float> special_floats() {
+  return {std::numeric_limits<float>::quiet_NaN(),
+          -std::numeric_limits<float>::quiet_NaN(),
+          std::numeric_limits<float>::infinity(),
+          -std::numeric_limits<float>::infinity(),
+          -0.0f,
+          std::numeric_limits<float>::denorm_min(),
+          std::numeric_limits<float>::max(),
+          std::numeric_limits<float>::lowest(),
+          0.1f};
+}
+inline std::vector<double> special_doubles() {
+  return {std::numeric_limits<double>::quiet_NaN(),
+          std::numeric_limits<double>::denorm_min(),
+          std::numeric_limits<double>::max(),
+          -0.0,
+          0.1,
+          1.0 / 3.0};
 }
 
 }  // namespace sc::io::testing

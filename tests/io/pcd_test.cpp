@@ -18,6 +18,8 @@
 #include <tuple>
 #include <vector>
 
+#include "io_test_helpers.hpp"
+
 namespace sc::io {
 namespace {
 
@@ -28,47 +30,12 @@ using ::testing::Not;
 // ---------------------------------------------------------------------------------------------
 // Helpers
 
+using testing::read_bytes;
+using testing::TempDir;
+using testing::write_bytes;
+
 fs::path pcl_dir() {
-  return fs::path(SC_SHARED_DATA_DIR) / "pcl";
-}
-
-// A fresh directory under the system temp dir, removed with everything in it.
-class TempDir {
- public:
-  TempDir() {
-    std::random_device seed;
-    path_ = fs::temp_directory_path() /
-            ("sc_io_test_" + std::to_string(seed()) + "_" + std::to_string(seed()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-std::string read_bytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream contents;
-  contents << in.rdbuf();
-  return contents.str();
-}
-
-void write_bytes(const fs::path& path, std::string_view bytes) {
-  // A new file rather than a truncated one: ext4 flushes files rewritten by truncation on close,
-  // which makes the thousands of rewrites below take seconds.
-  std::error_code ignored;
-  fs::remove(path, ignored);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
+  return testing::shared_pcl_dir();
 }
 
 void append_u32(std::string& out, std::uint32_t value) {
@@ -160,21 +127,8 @@ PcdCloud mixed_cloud(std::size_t width, std::size_t height, std::uint32_t seed) 
   const std::size_t n = width * height;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> coordinate(-50.0f, 50.0f);
-  const std::vector<float> specials_f = {std::numeric_limits<float>::quiet_NaN(),
-                                         -std::numeric_limits<float>::quiet_NaN(),
-                                         std::numeric_limits<float>::infinity(),
-                                         -std::numeric_limits<float>::infinity(),
-                                         -0.0f,
-                                         std::numeric_limits<float>::denorm_min(),
-                                         std::numeric_limits<float>::max(),
-                                         std::numeric_limits<float>::lowest(),
-                                         0.1f};
-  const std::vector<double> specials_d = {std::numeric_limits<double>::quiet_NaN(),
-                                          std::numeric_limits<double>::denorm_min(),
-                                          std::numeric_limits<double>::max(),
-                                          -0.0,
-                                          0.1,
-                                          1.0 / 3.0};
+  const std::vector<float> specials_f = testing::special_floats();
+  const std::vector<double> specials_d = testing::special_doubles();
   std::vector<float> x(n), y(n), z(n), normal(3 * n);
   std::vector<double> intensity(n);
   std::vector<std::uint8_t> label(n), padding(3 * n);

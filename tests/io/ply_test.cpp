@@ -81,21 +81,8 @@ std::vector<T> as_vector(std::span<const T> values) {
 PlyCloud mixed_cloud(std::size_t n, std::uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> coordinate(-50.0f, 50.0f);
-  const std::vector<float> specials_f = {std::numeric_limits<float>::quiet_NaN(),
-                                         -std::numeric_limits<float>::quiet_NaN(),
-                                         std::numeric_limits<float>::infinity(),
-                                         -std::numeric_limits<float>::infinity(),
-                                         -0.0f,
-                                         std::numeric_limits<float>::denorm_min(),
-                                         std::numeric_limits<float>::max(),
-                                         std::numeric_limits<float>::lowest(),
-                                         0.1f};
-  const std::vector<double> specials_d = {std::numeric_limits<double>::quiet_NaN(),
-                                          std::numeric_limits<double>::denorm_min(),
-                                          std::numeric_limits<double>::max(),
-                                          -0.0,
-                                          0.1,
-                                          1.0 / 3.0};
+  const std::vector<float> specials_f = testing::special_floats();
+  const std::vector<double> specials_d = testing::special_doubles();
   std::vector<float> x(n), y(n), z(n);
   std::vector<double> intensity(n);
   std::vector<std::int8_t> i1(n);

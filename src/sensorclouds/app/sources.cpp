@@ -81,6 +81,21 @@ void Source::publish_due(Device& device, double t) {
   for (std::optional<double> n = next_time(); n && *n <= t; n = next_time()) publish_next(device);
 }
 
+namespace {
+
+// Stamps frame `next` of a source at `rate_hz` (time next / rate), publishes it, advances.
+void publish_frame(Device& device, OwnedFrame& f, std::uint32_t width, std::uint32_t height,
+                   std::uint64_t& next, double rate_hz) {
+  f.width = width;
+  f.height = height;
+  f.stamp_s = static_cast<double>(next) / rate_hz;
+  f.sequence = next;
+  device.publish();
+  ++next;
+}
+
+}  // namespace
+
 // --- SimSource ---------------------------------------------------------------------------------
 
 SimSource::SimSource(CellDevices& cell, Device& device)
@@ -191,12 +206,7 @@ void CloudFilesSource::publish_next(Device& device) {
   f.reshape(geometry_.fields, count);
   for (std::size_t k = 0; k < geometry_.fields.size(); ++k)
     std::memcpy(f.data(geometry_.fields[k].name), c.columns[k].data(), c.columns[k].size());
-  f.width = c.width;
-  f.height = c.height;
-  f.stamp_s = static_cast<double>(next_) / rate_hz_;
-  f.sequence = next_;
-  device.publish();
-  ++next_;
+  publish_frame(device, f, c.width, c.height, next_, rate_hz_);
 }
 
 void CloudFilesSource::skip_to(double t) {
@@ -282,12 +292,7 @@ void DepthSequenceSource::publish_next(Device& device) {
               static_cast<float>(rgb.rgb[3 * p + 2]) / 255.0f};
     }
   }
-  f.width = depth.width;
-  f.height = depth.height;
-  f.stamp_s = static_cast<double>(next_) / rate_hz_;
-  f.sequence = next_;
-  device.publish();
-  ++next_;
+  publish_frame(device, f, depth.width, depth.height, next_, rate_hz_);
 }
 
 void DepthSequenceSource::skip_to(double t) {

@@ -77,9 +77,7 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
     }
   }
 
-  const std::uint32_t blocks_per_axis =
-      static_cast<std::uint32_t>(grid.n() + kEdge - 1) >> kEdgeBits;
-  super_dim_ = (blocks_per_axis + (1u << kSuperBits) - 1) >> kSuperBits;
+  super_dim_ = (blocks_per_axis(grid.n()) + (1u << kSuperBits) - 1) >> kSuperBits;
   const std::size_t supers = std::size_t{super_dim_} * super_dim_ * super_dim_;
   // Superblock tables are 16 KiB each: bound them by the blocks they could hold at 1/64 fill.
   const std::size_t super_capacity = std::min(supers, std::max<std::size_t>(64, blocks / 64));

@@ -61,6 +61,10 @@ class BlockStore {
     return block * kVoxels + local;
   }
   static constexpr std::uint32_t block_of(std::uint32_t slot) { return slot / kVoxels; }
+  /// Blocks along each axis of a grid of n voxels per axis.
+  static constexpr std::uint32_t blocks_per_axis(int n) {
+    return static_cast<std::uint32_t>(n + kEdge - 1) >> kEdgeBits;
+  }
   static constexpr std::uint32_t local_of(std::uint32_t slot) { return slot % kVoxels; }
 
   BlockStore(const Grid& grid, std::vector<ColumnSpec> columns, const StoreCapacity& capacity);

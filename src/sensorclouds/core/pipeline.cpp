@@ -577,7 +577,7 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
       if (n <= kDenseRayBitsMaxN) {
         st.staging->dense_sets = static_cast<std::size_t>(executor_.threads());
         // One 64-bit word per block of the grid (ray_inserter_node.hpp lays them out so).
-        const std::size_t nb = (n + BlockStore::kEdge - 1) / BlockStore::kEdge;
+        const std::size_t nb = BlockStore::blocks_per_axis(grid_.n());
         st.staging->dense_bits.assign(st.staging->dense_sets * nb * nb * nb, 0);
         im.staging_bytes += st.staging->dense_bits.size() * sizeof(std::uint64_t);
       } else {

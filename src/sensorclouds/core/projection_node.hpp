@@ -110,7 +110,14 @@ class ProjectionNodeImpl final : public ProjectionNode {
     z_of_.resize(active_capacity);
   }
 
-  void run(BlockStore& store, const Grid& grid, Executor& executor) override {
+  void run(BlockStore& store, const Grid& grid, Executor& pipeline_executor) override {
+    // One depth buffer and one set of counts per thread, as reserve() sized them; an executor
+    // with more threads than that (never the pipeline's own) runs this serially instead of
+    // sharing them.
+    Executor serial(1);
+    Executor& executor = static_cast<std::size_t>(pipeline_executor.threads()) <= threads_
+                             ? pipeline_executor
+                             : serial;
     counts_ = {};
     const std::size_t n = store.active_count();
     // Without an image this cycle every voxel's outputs keep their reset value.
@@ -143,11 +150,8 @@ class ProjectionNodeImpl final : public ProjectionNode {
     const auto wf = static_cast<float>(k.width), hf = static_cast<float>(k.height);
     // Half a voxel's footprint in pixels at depth z is about r * f / (2 z).
     const float half_voxel = static_cast<float>(grid.resolution_m()) * 0.5f * std::max(fx, fy);
-    // Threads beyond the executor's (a pipeline built for fewer) share the last buffer's slot.
-    const auto thread_slot = [&] {
-      return std::min(static_cast<std::size_t>(executor.thread_index()), threads_ - 1);
-    };
-    const std::size_t buffers = std::min(threads_, static_cast<std::size_t>(executor.threads()));
+    const auto thread_slot = [&] { return static_cast<std::size_t>(executor.thread_index()); };
+    const auto buffers = static_cast<std::size_t>(executor.threads());
     std::fill(depth_.begin(), depth_.begin() + static_cast<std::ptrdiff_t>(buffers * pixels_),
               std::numeric_limits<float>::infinity());
     // Pass 1: every voxel's footprint into its thread's depth buffer, a batch at a time: the

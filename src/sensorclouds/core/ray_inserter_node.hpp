@@ -125,7 +125,7 @@ class RayInserterNode final : public InserterNode {
     constexpr std::uint32_t mask = BlockStore::kEdge - 1;
     const std::size_t words = st.dense_bits.size() / st.dense_sets;
     std::size_t i = st.expand_word;
-    const auto nb = static_cast<std::uint64_t>(dense_blocks_per_axis(n));
+    const auto nb = std::uint64_t{BlockStore::blocks_per_axis(n)};
     for (; i < words && w.m + 64 <= st.capacity; ++i) {
       std::uint64_t bits = 0;
       for (std::size_t t = 0; t < st.dense_sets; ++t) {
@@ -151,11 +151,6 @@ class RayInserterNode final : public InserterNode {
 
  private:
   static constexpr std::size_t kEntries = std::size_t{1} << 16;
-  /// Blocks per axis of the grid-wide miss bit set (one 64-bit word per block; the pipeline
-  /// sizes the set so).
-  static int dense_blocks_per_axis(int n) {
-    return (n + BlockStore::kEdge - 1) / BlockStore::kEdge;
-  }
 
   static std::int32_t floor_key(double v) {
     // Clamped first so that far points cannot overflow the conversion.
@@ -238,7 +233,7 @@ class RayInserterNode final : public InserterNode {
                     std::int32_t sz, std::int64_t budget, bool skip_first) {
       constexpr int e = BlockStore::kEdgeBits;
       constexpr std::int32_t mask = BlockStore::kEdge - 1;
-      const auto nb = static_cast<std::size_t>(dense_blocks_per_axis(n));
+      const auto nb = std::size_t{BlockStore::blocks_per_axis(n)};
       std::uint64_t* const bitset = dense;
       const auto visit = [&] {
         const std::size_t word =

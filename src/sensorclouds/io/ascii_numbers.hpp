@@ -9,6 +9,7 @@
 #include <string_view>
 #include <system_error>
 #include <type_traits>
+#include <vector>
 
 namespace sc::io::detail {
 
@@ -93,5 +94,41 @@ class Tokens {
   std::string_view line_;
   std::size_t pos_ = 0;
 };
+
+// Whether a line holds only spaces, tabs, carriage returns, vertical tabs and form feeds.
+inline bool is_blank(std::string_view text) {
+  for (const char c : text) {
+    if (c != ' ' && c != '\t' && c != '\r' && c != '\v' && c != '\f') return false;
+  }
+  return true;
+}
+
+// The next non-blank line of `data` from `pos` (advanced past it), counting every line read in
+// `line_number`; false at the end of the data.
+inline bool next_nonblank_line(std::string_view data, std::size_t& pos, std::size_t& line_number,
+                               std::string_view& line) {
+  while (pos < data.size()) {
+    ++line_number;
+    const std::size_t newline = data.find('\n', pos);
+    const std::size_t end = newline == std::string_view::npos ? data.size() : newline;
+    line = data.substr(pos, end - pos);
+    pos = newline == std::string_view::npos ? data.size() : newline + 1;
+    if (!is_blank(line)) return true;
+  }
+  return false;
+}
+
+// The whitespace of header lines: space, tab, CR, vertical tab, form feed.
+inline bool is_header_space(char c) {
+  return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+}
+
+// A header line's whitespace-separated words.
+inline std::vector<std::string_view> split_tokens(std::string_view text) {
+  std::vector<std::string_view> tokens;
+  Tokens<is_header_space> words(text);
+  for (std::string_view t = words.next(); !t.empty(); t = words.next()) tokens.push_back(t);
+  return tokens;
+}
 
 }  // namespace sc::io::detail

@@ -16,14 +16,6 @@ bool is_separator(char c) {
   return c == ' ' || c == '\t' || c == '\r';
 }
 
-bool is_blank(std::string_view text) {
-  for (const char c : text) {
-    if (!is_separator(c) && c != '\v' && c != '\f') {
-      return false;
-    }
-  }
-  return true;
-}
 
 // Parses one token into `out` (SIZE bytes).
 ParseStatus parse_value(std::string_view token, const PcdField& field, std::byte* out) {
@@ -80,17 +72,7 @@ class AsciiDecoder {
 
   // The next non-blank line, or false at the end of the data.
   bool next_data_line(std::string_view& line) {
-    while (pos_ < data_.size()) {
-      ++line_number_;
-      const std::size_t newline = data_.find('\n', pos_);
-      const std::size_t end = newline == std::string_view::npos ? data_.size() : newline;
-      line = data_.substr(pos_, end - pos_);
-      pos_ = newline == std::string_view::npos ? data_.size() : newline + 1;
-      if (!is_blank(line)) {
-        return true;
-      }
-    }
-    return false;
+    return next_nonblank_line(data_, pos_, line_number_, line);
   }
 
   void decode_point(std::string_view line, std::uint64_t point) {

@@ -3,6 +3,8 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
+#include <new>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -10,6 +12,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "sensorclouds/io/file_access.hpp"
 #include "sensorclouds/io/pcd.hpp"
 
 namespace sc::io::detail {
@@ -25,6 +28,23 @@ class FormatError : public std::runtime_error {
  private:
   std::size_t line_;
 };
+
+// Reads `path` (a regular file, `kind` names it in messages) and decodes it with `parse`: its
+// format errors become a FileError naming the file and line, its other failures too.
+template <class Parse>
+auto read_and_decode(const std::filesystem::path& path, std::string_view kind, Parse&& parse) {
+  const std::string file = read_regular_file(path, kind);
+  try {
+    return parse(std::string_view(file));
+  } catch (const FormatError& error) {
+    throw FileError(path, error.line(), error.what());
+  } catch (const std::invalid_argument& error) {
+    // The cloud's own checks should never fire after header validation; report, don't escape.
+    throw FileError(path, error.what());
+  } catch (const std::bad_alloc&) {
+    throw FileError(path, "not enough memory to hold the data");
+  }
+}
 
 // Nothing this reader holds in memory may exceed this, whatever a header declares (1 TiB).
 inline constexpr std::uint64_t kMaxDataBytes = std::uint64_t{1} << 40;

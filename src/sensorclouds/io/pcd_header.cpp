@@ -16,17 +16,6 @@ namespace {
 // PCD stores WIDTH, HEIGHT and POINTS as 32-bit unsigned values.
 constexpr std::uint64_t kMaxDimension = std::numeric_limits<std::uint32_t>::max();
 
-bool is_space(char c) {
-  return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
-}
-
-std::vector<std::string_view> split_tokens(std::string_view text) {
-  std::vector<std::string_view> tokens;
-  Tokens<is_space> words(text);
-  for (std::string_view t = words.next(); !t.empty(); t = words.next()) tokens.push_back(t);
-  return tokens;
-}
-
 // One keyword line of the header; line == 0 means the keyword did not appear.
 struct Entry {
   std::vector<std::string_view> values;

@@ -59,17 +59,7 @@ std::string_view ply_type_name(PlyType type) noexcept {
 }
 
 PlyCloud read_ply(const fs::path& path) {
-  const std::string file = detail::read_regular_file(path, "a PLY file");
-  try {
-    return parse_file(file);
-  } catch (const detail::FormatError& error) {
-    throw FileError(path, error.line(), error.what());
-  } catch (const std::invalid_argument& error) {
-    // The cloud's own checks should never fire after header validation; report, don't escape.
-    throw FileError(path, error.what());
-  } catch (const std::bad_alloc&) {
-    throw FileError(path, "not enough memory to hold the data");
-  }
+  return detail::read_and_decode(path, "a PLY file", parse_file);
 }
 
 void write_ply(const fs::path& path, const PlyCloud& cloud, PlyFormat format) {

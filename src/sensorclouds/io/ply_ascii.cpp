@@ -17,14 +17,6 @@ bool is_separator(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
 }
 
-bool is_blank(std::string_view text) {
-  for (const char c : text) {
-    if (!is_separator(c)) {
-      return false;
-    }
-  }
-  return true;
-}
 
 using Tokens = detail::Tokens<is_separator>;
 
@@ -75,17 +67,7 @@ class AsciiDecoder {
 
   // The next non-blank line, or false at the end of the data.
   bool next_data_line(std::string_view& line) {
-    while (pos_ < data_.size()) {
-      ++line_number_;
-      const std::size_t newline = data_.find('\n', pos_);
-      const std::size_t end = newline == std::string_view::npos ? data_.size() : newline;
-      line = data_.substr(pos_, end - pos_);
-      pos_ = newline == std::string_view::npos ? data_.size() : newline + 1;
-      if (!is_blank(line)) {
-        return true;
-      }
-    }
-    return false;
+    return next_nonblank_line(data_, pos_, line_number_, line);
   }
 
   void decode_item(std::string_view line, const PlyElement& element,

@@ -10,17 +10,6 @@
 namespace sc::io::detail {
 namespace {
 
-bool is_space(char c) {
-  return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
-}
-
-std::vector<std::string_view> split_tokens(std::string_view text) {
-  std::vector<std::string_view> tokens;
-  Tokens<is_space> words(text);
-  for (std::string_view t = words.next(); !t.empty(); t = words.next()) tokens.push_back(t);
-  return tokens;
-}
-
 std::string_view strip_cr(std::string_view line) {
   if (!line.empty() && line.back() == '\r') {
     line.remove_suffix(1);
