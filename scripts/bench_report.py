@@ -103,7 +103,12 @@ def markdown(doc, chart_rel):
                 f"{w['free_voxels']:,} free voxels (OctoMap {w['octomap_occupied_voxels']:,} / "
                 f"{w['octomap_free_voxels']:,}); the two agree on {w['agreement_pct']:.3f} % of "
                 f"the {w['agreement_voxels_both']:,} voxels both classify. Hits only (no rays): "
-                f"{us(w['hits_only_cycle_median_us'])} per cycle.\n")
+                f"{us(w['hits_only_cycle_median_us'])} per cycle."
+                + (f" The same rays on 2 threads: {us(w['two_threads_cycle_median_us'])} per "
+                   f"cycle, {w['peers']['octomap_insert_point_cloud']['median_us'] / w['two_threads_cycle_median_us']:.1f}× "
+                   "faster than OctoMap's insertPointCloud."
+                   if "two_threads_cycle_median_us" in w
+                   and "octomap_insert_point_cloud" in w.get("peers", {}) else "") + "\n")
     cells = [w for w in doc["workloads"] if w["workload"] == "cell-cycle"]
     if cells:
         out.append("The simulated cell, full cycles (every device's newest frame to the "

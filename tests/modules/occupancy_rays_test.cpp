@@ -85,6 +85,26 @@ TEST(OccupancyRays, AxisAlignedRayMissesEveryVoxelBeforeTheEndAndHitsTheEnd) {
   EXPECT_EQ(n.inserted, 1u);
 }
 
+// A full active set drops the misses past it, counted, and keeps the first ones in memory order
+// (the hit first: it is numbered before the misses are drained).
+TEST(OccupancyRays, AFullActiveSetKeepsTheFirstVoxelsAndCountsTheRest) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(0.5, 0.5, 0.5);
+  for (const int threads : {1, 2}) {
+    Rig rig(pose, 16, 1.0, sc::Origin::corner(), 5, threads);
+    Cloud c;
+    c.add(10.0, 0.0, 0.0);  // a hit at x = 10, misses at x = 0 .. 9
+    rig.sensor.submit(c.frame());
+    rig.cloud.execute_pipeline();
+    const auto t = rig.touched();
+    ASSERT_EQ(t.size(), 5u) << threads;
+    EXPECT_FLOAT_EQ(t.at({10, 0, 0}), kHit);
+    // Blocks are 4 voxels wide: x = 0 .. 3 come first, in the block of x = 0.
+    for (int i = 0; i < 4; ++i) EXPECT_FLOAT_EQ(t.at({i, 0, 0}), kMiss) << i;
+    EXPECT_EQ(rig.cloud.pipeline().inserter_stats()[0].cycle.overflow, 6u) << threads;
+  }
+}
+
 TEST(OccupancyRays, AHitWinsOverAMissInTheSameCycleAndMissesRepeatAcrossCycles) {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   pose.translation() = Eigen::Vector3d(0.5, 0.5, 0.5);

@@ -11,6 +11,7 @@ namespace sc::cli {
 struct ClassifiedVoxel {
   std::int32_t x = 0, y = 0, z = 0;
   bool occupied = false;
+  friend bool operator==(const ClassifiedVoxel&, const ClassifiedVoxel&) = default;
 };
 
 struct OccupancyAgreement {

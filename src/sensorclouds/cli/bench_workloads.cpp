@@ -610,6 +610,25 @@ class Bench {
     r.numbers.push_back({"free_voxels", static_cast<double>(ours.size()) - occupied});
     r.numbers.push_back({"threads", o_.threads});
 
+    // The traversals run in parallel: on a one-thread run, the same cycle on two threads too
+    // (this machine's cores), checked to classify every voxel alike.
+    double two_threads_us = 0.0;
+    if (o_.threads == 1) {
+      progress_->task(fmt::format("occupancy ({}): SensorClouds rays, 2 threads", which));
+      OccupancyApp two(c, needs.block_capacity(), with_margin(needs.voxels), 2, true);
+      std::uint64_t tseq = 0;
+      two.camera.submit(c.frame(tseq++));
+      two.cloud->execute_pipeline();
+      if (classify(two.cloud->pipeline()) != ours)
+        throw std::logic_error("occupancy: one and two threads classify voxels differently");
+      const CycleSamples s = run_cycles(*two.cloud, two.camera, c, 5, n, *progress_, est, tseq);
+      r.timed_allocations += s.allocations;
+      const Summary h = summarize(s.cycle);
+      two_threads_us = h.median;
+      r.numbers.push_back({"two_threads_cycle_median_us", h.median});
+      r.numbers.push_back({"two_threads_cycle_p99_us", h.p99});
+    }
+
     // The same points as hits only (no rays), the counterpart of OctoMap's updateNode.
     double hits_only_us = 0.0;
     progress_->task(fmt::format("occupancy ({}): SensorClouds hits only", which));
@@ -679,8 +698,16 @@ class Bench {
                          hits_only_us});
     }
     if (r.cycle_us.median > 0.0) {
-      targets.push_back({fmt::format("occupancy ({}): OctoMap insertPointCloud / our cycle", which),
+      targets.push_back({fmt::format("occupancy ({}, {} thread(s)): OctoMap insertPointCloud / "
+                                     "our cycle",
+                                     which, o_.threads),
                          octomap_rays_us / r.cycle_us.median, ">=", 50.0, "x"});
+    }
+    if (two_threads_us > 0.0) {
+      targets.push_back({fmt::format("occupancy ({}, 2 threads): OctoMap insertPointCloud / our "
+                                     "cycle",
+                                     which),
+                         octomap_rays_us / two_threads_us, ">=", 50.0, "x"});
     }
 #else
     (void)targets;

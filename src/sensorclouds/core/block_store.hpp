@@ -145,6 +145,34 @@ class BlockStore {
     active_slot_[id] = slot_of(block, local);
     return id;
   }
+  /// touch() for the voxels of one block whose bits are set, in increasing local order: their
+  /// numbers go to out[0, popcount(bits)) (kNone once the active set is full). Returns how
+  /// many got none.
+  std::size_t touch_bits(std::uint32_t block, Mask bits, std::uint32_t* out) {
+    Mask mask = active_mask_[block];  // in a register while the block's voxels are numbered
+    if (mask == 0 && bits != 0) touched_[touched_count_++] = block;
+    std::uint32_t* ids = active_id_.get() + std::size_t{block} * kVoxels;
+    std::size_t full = 0;
+    for (; bits != 0; bits &= bits - 1) {
+      const auto local = static_cast<std::uint32_t>(std::countr_zero(bits));
+      const Mask bit = Mask{1} << local;
+      std::uint32_t id;
+      if ((mask & bit) != 0) {
+        id = ids[local];
+      } else if (active_count_ == capacity_.active_voxels) {
+        id = kNone;
+        ++full;
+      } else {
+        id = static_cast<std::uint32_t>(active_count_++);
+        ids[local] = id;
+        active_slot_[id] = slot_of(block, local);
+        mask |= bit;
+      }
+      *out++ = id;
+    }
+    active_mask_[block] = mask;
+    return full;
+  }
   /// touch() for many voxels at once: slots[k] (or kNone) becomes the voxel's active number.
   /// The caller checked the active set has room for all of them.
   static constexpr std::size_t kTouchAhead = 16;
@@ -165,7 +193,8 @@ class BlockStore {
       const Mask bit = Mask{1} << local_of(slot);
       const Mask mask = masks[block];
       const bool seen = (mask & bit) != 0;
-      const std::uint32_t id = seen ? ids[slot] : static_cast<std::uint32_t>(active);
+      const std::uint32_t keep = 0u - static_cast<std::uint32_t>(seen);
+      const std::uint32_t id = (ids[slot] & keep) | (static_cast<std::uint32_t>(active) & ~keep);
       touched_blocks[touched] = block;
       touched += mask == 0;
       masks[block] = mask | bit;

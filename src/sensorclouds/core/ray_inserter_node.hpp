@@ -120,30 +120,35 @@ class RayInserterNode final : public InserterNode {
       st.expand_word = 0;
     }
     // The collected misses, a block (word) at a time in memory order, clearing the bits for the
-    // next cycle.
-    constexpr int e = BlockStore::kEdgeBits;
-    constexpr std::uint32_t mask = BlockStore::kEdge - 1;
+    // next cycle: one block lookup per word, then its voxels' active numbers.
     const std::size_t words = st.dense_bits.size() / st.dense_sets;
     std::size_t i = st.expand_word;
     const auto nb = std::uint64_t{BlockStore::blocks_per_axis(n)};
-    for (; i < words && w.m + 64 <= st.capacity; ++i) {
+    std::uint32_t* const ids = st.ids.data();
+    std::uint64_t* const sets = st.dense_bits.data();
+    std::size_t m = w.m;
+    for (; i < words && m + 64 <= st.capacity; ++i) {
       std::uint64_t bits = 0;
       for (std::size_t t = 0; t < st.dense_sets; ++t) {
-        bits |= st.dense_bits[t * words + i];
-        st.dense_bits[t * words + i] = 0;
+        std::uint64_t& word = sets[t * words + i];
+        if (word == 0) continue;  // most words are empty: leave their lines clean
+        bits |= word;
+        word = 0;
       }
       if (bits == 0) continue;
-      const auto x0 = static_cast<std::int32_t>(i % nb) << e;
-      const auto y0 = static_cast<std::int32_t>(i / nb % nb) << e;
-      const auto z0 = static_cast<std::int32_t>(i / (nb * nb)) << e;
-      while (bits != 0) {
-        const auto local = static_cast<std::uint32_t>(std::countr_zero(bits));
-        bits &= bits - 1;
-        w.stage(x0 + static_cast<std::int32_t>(local & mask),
-                y0 + static_cast<std::int32_t>(local >> e & mask),
-                z0 + static_cast<std::int32_t>(local >> (2 * e)), inserter_.miss, false);
+      const std::uint32_t block = store.find_or_allocate(static_cast<std::uint32_t>(i % nb),
+                                                         static_cast<std::uint32_t>(i / nb % nb),
+                                                         static_cast<std::uint32_t>(i / (nb * nb)));
+      if (block == BlockStore::kNone) {
+        counts.overflow += static_cast<std::size_t>(std::popcount(bits));
+        continue;
       }
+      const auto k = static_cast<std::size_t>(std::popcount(bits));
+      counts.overflow += store.touch_bits(block, bits, ids + m);
+      std::fill(value + m, value + m + k, inserter_.miss);
+      m += k;
     }
+    w.m = m;
     st.expand_word = i;
     if (i == words) st.expand_phase = 2;
     return w.m;
