@@ -10,11 +10,49 @@
 #include <optional>
 #include <thread>
 
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include "sensorclouds/app/model_snapshot.hpp"
 #include "sensorclouds/app/recorder.hpp"
 
 namespace sc::app {
 namespace {
+
+// Simulated sensors render their frames on the CPU. Rendered on another core, a 640x480 frame
+// reaches the cycle through that core's cache, which on a small machine costs more than the
+// insert itself; so the cycle thread and the rendering threads share one core, the renderers
+// at a lower priority (nice 10, per thread on Linux; lowering needs no privileges). Best
+// effort: where the system refuses, threads stay as they were.
+class SharedCore {
+ public:
+  // Pins the calling (cycle) thread to the core it runs on; restored by the destructor.
+  SharedCore() {
+    const int cpu = ::sched_getcpu();
+    if (cpu < 0 || ::sched_getaffinity(0, sizeof(saved_), &saved_) != 0) return;
+    CPU_ZERO(&core_);
+    CPU_SET(cpu, &core_);
+    pinned_ = ::sched_setaffinity(0, sizeof(core_), &core_) == 0;
+  }
+  ~SharedCore() {
+    if (pinned_) (void)::sched_setaffinity(0, sizeof(saved_), &saved_);
+  }
+  SharedCore(const SharedCore&) = delete;
+  SharedCore& operator=(const SharedCore&) = delete;
+
+  // From a rendering thread: onto the cycle's core, below its priority.
+  void join_as_renderer() const {
+    if (pinned_) (void)::sched_setaffinity(0, sizeof(core_), &core_);
+    (void)::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
+  }
+
+ private:
+  cpu_set_t saved_{};
+  cpu_set_t core_{};
+  bool pinned_ = false;
+};
 
 using Seconds = std::chrono::duration<double>;
 using SteadyClock = std::chrono::steady_clock;
@@ -92,10 +130,15 @@ RunSummary run(Application& app, const RunOptions& options) {
   std::mutex error_mutex;
   std::exception_ptr error;
   std::vector<std::thread> producers;
+  std::optional<SharedCore> shared_core;
   const auto start = SteadyClock::now();
   if (!options.stepped) {
+    for (const AppDevice& d : app.devices()) {
+      if (d.source->computes_frames() && !shared_core) shared_core.emplace();
+    }
     for (AppDevice& d : app.devices()) {
       producers.emplace_back([&, source = d.source.get(), device = d.device] {
+        if (source->computes_frames()) shared_core->join_as_renderer();
         try {
           for (;;) {
             const std::optional<double> due = source->next_time();

@@ -32,6 +32,9 @@ class Source {
   /// Real-time producers: how long before its timestamp the next frame is prepared (0: it is
   /// prepared and published at its timestamp).
   virtual double lead_s() const { return 0.0; }
+  /// Whether the source spends CPU time making its frames (a simulator does, a hardware driver
+  /// mostly waits): its thread then runs at a lower priority than the cycle.
+  virtual bool computes_frames() const { return false; }
   /// Real-time producers: prepare_next() fills the next frame, publish_prepared() hands it
   /// over at its timestamp and advances. By default both happen in publish_prepared().
   virtual void prepare_next(Device& /*device*/) {}
@@ -57,6 +60,7 @@ class SimSource final : public Source {
   std::optional<double> next_time() const override;
   void publish_next(Device& device) override;
   double lead_s() const override { return 0.5 / rate_hz_; }
+  bool computes_frames() const override { return true; }
   void prepare_next(Device& device) override;
   void publish_prepared(Device& device) override;
   void publish_due(Device& device, double t) override;

@@ -80,8 +80,9 @@ struct Pipeline::Impl {
     std::size_t device;
     std::shared_ptr<const InserterNode> node;
     std::unique_ptr<Staging> staging;
-    // Several threads: large frames go through this wider staging area in parallel passes.
-    std::unique_ptr<Staging> wide;
+    // Several threads: large frames go through these wider staging areas in slices, three
+    // slices in flight (one numbered, one accumulated, one run through the kernel).
+    std::array<std::unique_ptr<Staging>, 3> wide;
     std::vector<Feed> feeds;
     std::vector<const void*> data_columns;
   };
@@ -254,7 +255,7 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
           {d,
            node,
            std::make_unique<Staging>(node->slots().size(), node->staging_capacity(grid_.n())),
-           nullptr,
+           {},
            {},
            std::vector<const void*>(node->slots().size(), nullptr)});
       inserter_stats_.push_back({dev.name(), node->module(), {}, {}});
@@ -561,13 +562,15 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
     }
     im.staging_bytes += st.staging->capacity * 4 * sizeof(std::uint32_t);
     if (executor_.threads() > 1 && !st.node->expanding()) {
-      st.wide = std::make_unique<Staging>(slots.size(), kWideEntries);
-      for (std::size_t j = 0; j < slots.size(); ++j) {
-        if (slots[j].role != Role::model_out) continue;
-        st.wide->values[j].assign(st.wide->capacity * size_of(slots[j].type), std::byte{0});
-        im.staging_bytes += st.wide->values[j].size();
+      for (auto& w : st.wide) {
+        w = std::make_unique<Staging>(slots.size(), kWideEntries);
+        for (std::size_t j = 0; j < slots.size(); ++j) {
+          if (slots[j].role != Role::model_out) continue;
+          w->values[j].assign(w->capacity * size_of(slots[j].type), std::byte{0});
+          im.staging_bytes += w->values[j].size();
+        }
+        im.staging_bytes += w->capacity * 4 * sizeof(std::uint32_t);
       }
-      im.staging_bytes += st.wide->capacity * 4 * sizeof(std::uint32_t);
     }
     if (st.node->expanding()) {
       // Voxels already staged this cycle: one bit per grid voxel (per thread) on small grids,
@@ -663,7 +666,7 @@ void Pipeline::run_inserter(std::size_t index) {
     c.inserted = c.points - (c.non_finite + c.out_of_grid + c.not_placed);
     return;
   }
-  if (step.wide && frame->count > Staging::kChunk) {
+  if (step.wide[0] && frame->count > Staging::kChunk) {
     run_wide(index, frame->count, ctx, c);
   } else {
     for (std::size_t begin = 0; begin < frame->count; begin += Staging::kChunk) {
@@ -676,38 +679,77 @@ void Pipeline::run_inserter(std::size_t index) {
   c.inserted = c.points - c.dropped();
 }
 
-// The same result as the chunk loop, in three passes per wide slice: the kernel and the block
-// lookups in parallel, the allocations and active-set numbers in point order on one thread,
-// then each aggregator on its own thread (they govern disjoint fields).
+// The same result as the chunk loop, in slices of kWideEntries points. Per slice: the kernel and
+// the block lookups in parallel; the allocations and active-set numbers in point order on one
+// thread; then every aggregator, in slice order. The numbering of slice s runs beside the
+// accumulation of slice s - 1 and the kernel of slice s + 1, which touch neither the block index
+// nor the active set; the lookups of slice s + 1 follow, once slice s allocated its blocks.
 void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertContext& ctx,
                         InsertCounts& c) {
   const Impl::InsertStep& step = impl_->inserts[index];
-  Staging& w = *step.wide;
   const Grid::Mapping& mapping = grid_.mapping();
-  for (std::size_t base = 0; base < points; base += w.capacity) {
-    const std::size_t m = std::min(w.capacity, points - base);
-    const std::size_t chunks = (m + Staging::kChunk - 1) / Staging::kChunk;
+  const std::size_t slices = (points + kWideEntries - 1) / kWideEntries;
+  const auto area = [&](std::size_t s) -> Staging& { return *step.wide[s % step.wide.size()]; };
+  const auto count_of = [&](std::size_t s) { return std::min(kWideEntries, points - s * kWideEntries); };
+  const auto chunks_of = [&](std::size_t s) {
+    return (count_of(s) + Staging::kChunk - 1) / Staging::kChunk;
+  };
+  const auto kernel = [&](std::size_t s, std::size_t ch) {
+    const std::size_t off = ch * Staging::kChunk;
+    const std::size_t n = std::min(Staging::kChunk, count_of(s) - off);
+    step.node->run(step.data_columns.data(), s * kWideEntries + off, n, area(s), ctx, mapping,
+                   off);
+  };
+  std::array<std::size_t, 3> missing{};
+  const auto find = [&](std::size_t s) {
     std::fill(impl_->thread_counts.begin(), impl_->thread_counts.end(), InsertCounts{});
     std::fill(impl_->thread_missing.begin(), impl_->thread_missing.end(), 0);
-    executor_.parallel_for(chunks, 4, [&](std::size_t c0, std::size_t c1) {
+    Staging& w = area(s);
+    const std::size_t m = count_of(s);
+    executor_.parallel_for(chunks_of(s), 4, [&](std::size_t c0, std::size_t c1) {
       const auto t = static_cast<std::size_t>(executor_.thread_index());
-      for (std::size_t ch = c0; ch < c1; ++ch) {
-        const std::size_t off = ch * Staging::kChunk;
-        const std::size_t n = std::min(Staging::kChunk, m - off);
-        step.node->run(step.data_columns.data(), base + off, n, w, ctx, mapping, off);
-        impl_->thread_missing[t] += find_slots(*store_, w, off, off + n, impl_->thread_counts[t]);
-      }
+      impl_->thread_missing[t] += find_slots(*store_, w, c0 * Staging::kChunk,
+                                             std::min(m, c1 * Staging::kChunk),
+                                             impl_->thread_counts[t]);
     });
-    std::size_t missing = 0;
+    missing[s % missing.size()] = 0;
     for (std::size_t t = 0; t < impl_->thread_counts.size(); ++t) {
       c += impl_->thread_counts[t];
-      missing += impl_->thread_missing[t];
+      missing[s % missing.size()] += impl_->thread_missing[t];
     }
-    allocate_and_touch(*store_, w, m, missing, c);
-    executor_.parallel_for(step.feeds.size(), 1, [&](std::size_t f0, std::size_t f1) {
-      for (std::size_t f = f0; f < f1; ++f) step.feeds[f].accumulate(*store_, w, m, ctx.weight);
+  };
+  const auto accumulate = [&](std::size_t s, std::size_t feed) {
+    step.feeds[feed].accumulate(*store_, area(s), count_of(s), ctx.weight);
+  };
+
+  executor_.parallel_for(chunks_of(0), 4, [&](std::size_t c0, std::size_t c1) {
+    for (std::size_t ch = c0; ch < c1; ++ch) kernel(0, ch);
+  });
+  find(0);
+  // Overflow counted by the numbering, apart from `c`, which the lookups add to between passes.
+  InsertCounts numbered;
+  for (std::size_t s = 0; s < slices; ++s) {
+    // Tasks: 0 numbers slice s, then one per aggregator of slice s - 1, then one per kernel
+    // chunk of slice s + 1.
+    const std::size_t feeds = s > 0 ? step.feeds.size() : 0;
+    const std::size_t next = s + 1 < slices ? chunks_of(s + 1) : 0;
+    executor_.parallel_for(1 + feeds + next, 1, [&](std::size_t i0, std::size_t i1) {
+      for (std::size_t i = i0; i < i1; ++i) {
+        if (i == 0) {
+          allocate_and_touch(*store_, area(s), count_of(s), missing[s % missing.size()], numbered);
+        } else if (i <= feeds) {
+          accumulate(s - 1, i - 1);
+        } else {
+          kernel(s + 1, i - 1 - feeds);
+        }
+      }
     });
+    if (next > 0) find(s + 1);
   }
+  executor_.parallel_for(step.feeds.size(), 1, [&](std::size_t f0, std::size_t f1) {
+    for (std::size_t f = f0; f < f1; ++f) accumulate(slices - 1, f);
+  });
+  c += numbered;
 }
 
 void Pipeline::execute() {
