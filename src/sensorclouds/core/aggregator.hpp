@@ -14,7 +14,7 @@
 //   struct Shared; void share(Shared&, float weight) const;  // per-voxel state common to all
 //       fields the aggregator governs (e.g. one count for x, y, z), updated once per point;
 //       finalize then takes it: void finalize(const State<T>&, const Shared&, Output<T>&) const.
-// The state is reset after each finalize, so a voxel starts every cycle empty.
+// The state is reset as a voxel enters the cycle's active set, so a voxel starts every cycle empty.
 #pragma once
 
 #include <array>
@@ -103,7 +103,8 @@ class AggregatorNode {
   /// (BlockStore::kNone: dropped).
   virtual void accumulate(BlockStore& store, const std::uint32_t* ids, std::size_t count,
                           const void* const* values, float weight) const = 0;
-  /// Writes the model fields of every active voxel and empties the state.
+  /// Writes the model fields of every active voxel (the state is emptied as voxels enter the
+  /// active set: BlockStore::reset_entered).
   virtual void finalize(BlockStore& store, Executor& executor) const = 0;
 
  protected:
@@ -130,7 +131,8 @@ class AggregatorGroup final : public AggregatorNode {
   FieldType output_type() const override { return field_type_of<Out>(); }
   bool persistent_output() const override { return !kFrameOutput; }
   ColumnSpec state_column(std::string name) const override {
-    return {std::move(name), sizeof(Cell), alignof(Cell), Lifetime::frame, bytes_of(Cell{})};
+    // Emptied as a voxel enters the active set, so finalize leaves it as it is.
+    return {std::move(name), sizeof(Cell), alignof(Cell), Lifetime::frame, bytes_of(Cell{}), true};
   }
   ColumnSpec output_column(std::string name) const override {
     return {std::move(name), sizeof(Out), alignof(Out),
@@ -156,7 +158,7 @@ class AggregatorGroup final : public AggregatorNode {
     Cell* cells = reinterpret_cast<Cell*>(store.frame_column(state_column_));
     executor.parallel_for(store.active_count(), 4096, [&](std::size_t begin, std::size_t end) {
       for (std::size_t id = begin; id < end; ++id) {
-        Cell& c = cells[id];
+        const Cell& c = cells[id];
         for (std::size_t j = 0; j < K; ++j) {
           Out* out;
           if constexpr (kFrameOutput) {
@@ -172,7 +174,6 @@ class AggregatorGroup final : public AggregatorNode {
             a_.finalize(c.s[j], *out);
           }
         }
-        c = Cell{};  // empty for the next cycle
       }
     });
   }

@@ -68,6 +68,13 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   pool_ = allocate(blocks * block_bytes_);
   frame_arena_ = allocate(frame_bytes);
   frame_base_.assign(columns_.size(), nullptr);
+  zero_reset_.assign(columns_.size(), false);
+  for (std::size_t c = 0; c < columns_.size(); ++c) {
+    const ColumnSpec& spec = columns_[c];
+    zero_reset_[c] = std::all_of(spec.reset_value.begin(), spec.reset_value.end(),
+                                 [](std::byte b) { return b == std::byte{0}; });
+    if (spec.reset_on_touch && spec.lifetime == Lifetime::frame) touch_reset_.push_back(c);
+  }
   for (std::size_t c = 0; c < columns_.size(); ++c) {
     if (columns_[c].lifetime == Lifetime::frame) {
       frame_base_[c] = frame_arena_.get() + frame_offset[c];

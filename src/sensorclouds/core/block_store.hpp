@@ -17,6 +17,7 @@
 #include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <span>
 #include <string>
@@ -39,6 +40,9 @@ struct ColumnSpec {
   std::size_t element_align = 1;
   Lifetime lifetime = Lifetime::frame;
   std::vector<std::byte> reset_value;  // element_bytes bytes: a voxel's value when nothing set it
+  // Frame columns only: set to the reset value when a voxel enters the active set (an
+  // aggregator's state, which its updates read), rather than left to whoever writes it.
+  bool reset_on_touch = false;
 };
 
 struct StoreCapacity {
@@ -229,6 +233,24 @@ class BlockStore {
             static_cast<std::int32_t>((c[2] << kEdgeBits) + (l >> (2 * kEdgeBits)))};
   }
 
+  /// Sets the reset-on-touch columns of the voxels numbered from `first` on (those that entered
+  /// the active set since the count was `first`) to their reset values: contiguous ranges,
+  /// written while the voxels' values are about to be updated anyway.
+  void reset_entered(std::size_t first) {
+    if (first >= active_count_) return;
+    for (const std::size_t c : touch_reset_) {
+      const ColumnSpec& spec = columns_[c];
+      std::byte* const begin = frame_base_[c] + first * spec.element_bytes;
+      const std::size_t bytes = (active_count_ - first) * spec.element_bytes;
+      if (zero_reset_[c]) {
+        std::memset(begin, 0, bytes);
+      } else {
+        for (std::size_t o = 0; o < bytes; o += spec.element_bytes)
+          std::memcpy(begin + o, spec.reset_value.data(), spec.element_bytes);
+      }
+    }
+  }
+
   /// Empties the active set, so every frame field reads as reset. O(touched blocks).
   void reset_frame();
 
@@ -265,6 +287,8 @@ class BlockStore {
   // Frame columns, over the active set.
   Buffer frame_arena_;
   std::vector<std::byte*> frame_base_;
+  std::vector<std::size_t> touch_reset_;  // the reset-on-touch columns
+  std::vector<bool> zero_reset_;          // per column: its reset value is all zero bytes
 
   // Two-level index: per superblock, a table of 16^3 block ids.
   std::uint32_t super_dim_ = 0;

@@ -164,6 +164,7 @@ std::size_t find_slots(const BlockStore& store, Staging& st, std::size_t begin, 
 void allocate_and_touch(BlockStore& store, Staging& st, std::size_t count, std::size_t missing,
                         InsertCounts& counts) {
   constexpr int e = BlockStore::kEdgeBits;
+  const std::size_t first = store.active_count();
   if (missing > 0) {
     const bool redo = store.needs_room(missing);
     if (redo) store.make_room(missing);
@@ -181,15 +182,16 @@ void allocate_and_touch(BlockStore& store, Staging& st, std::size_t count, std::
   }
   if (store.active_count() + count <= store.active_capacity()) {
     store.touch_all(st.ids.data(), count);
-    return;
+  } else {
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::uint32_t slot = st.ids[k];
+      if (slot == BlockStore::kNone) continue;
+      const std::uint32_t id = store.touch(BlockStore::block_of(slot), BlockStore::local_of(slot));
+      counts.overflow += id == BlockStore::kNone;
+      st.ids[k] = id;
+    }
   }
-  for (std::size_t k = 0; k < count; ++k) {
-    const std::uint32_t slot = st.ids[k];
-    if (slot == BlockStore::kNone) continue;
-    const std::uint32_t id = store.touch(BlockStore::block_of(slot), BlockStore::local_of(slot));
-    counts.overflow += id == BlockStore::kNone;
-    st.ids[k] = id;
-  }
+  store.reset_entered(first);
 }
 
 }  // namespace
@@ -659,8 +661,10 @@ void Pipeline::run_inserter(std::size_t index) {
     st.expand_phase = 0;
     for (std::size_t cursor = 0; st.expand_phase != 2;) {
       store_->make_room(st.capacity);
+      const std::size_t first = store_->active_count();
       const std::size_t m = step.node->run_expanding(step.data_columns.data(), cursor, frame->count,
                                                      st, ctx, grid_, *store_, c, executor_);
+      store_->reset_entered(first);
       feed_aggregators(m);
     }
     c.inserted = c.points - (c.non_finite + c.out_of_grid + c.not_placed);
