@@ -177,8 +177,15 @@ class BlockStore {
     active_mask_[block] = mask;
     return full;
   }
-  /// touch() for many voxels at once: slots[k] (or kNone) becomes the voxel's active number.
-  /// The caller checked the active set has room for all of them.
+  /// touch() for one group of at most kTouchGroup voxels: slots[k] (or kNone) becomes the
+  /// voxel's active number. The caller checked the active set has room for all of them.
+  ///
+  /// The group's two halves are numbered in turns (entry 0, entry h, entry 1, entry h + 1, ...):
+  /// consecutive points mostly fall into one block, and numbering them in a row chains each on
+  /// the block's mask stored by the one before; two interleaved runs make two chains the core
+  /// overlaps. The numbers are first-touch order in that interleaved order, the same for any
+  /// caller that cuts a frame into groups at the same places.
+  static constexpr std::size_t kTouchGroup = 1024;
   static constexpr std::size_t kTouchAhead = 16;
   void touch_all(std::uint32_t* slots, std::size_t n) {
     // Counters in locals: stored through the tables' pointers they would be reloaded per voxel.
@@ -187,16 +194,17 @@ class BlockStore {
     std::uint32_t* ids = active_id_.get();
     std::uint32_t* slot_of_id = active_slot_.get();
     std::uint32_t* touched_blocks = touched_.get();
-    const auto step = [&](std::size_t k) {
+    const auto step = [&](std::size_t k, std::size_t end) {
       // The id table is large and visited out of order: fetch a few voxels ahead (a prefetch
       // never faults, so the look-ahead needs no bounds check beyond the array's).
-      if (k + kTouchAhead < n) __builtin_prefetch(ids + slots[k + kTouchAhead], 1);
+      if (k + kTouchAhead < end) __builtin_prefetch(ids + slots[k + kTouchAhead], 1);
       const std::uint32_t slot = slots[k];
       if (slot == kNone) return;
       const std::uint32_t block = block_of(slot);
       const Mask bit = Mask{1} << local_of(slot);
       const Mask mask = masks[block];
       const bool seen = (mask & bit) != 0;
+      // Selected by a mask, not a branch: whether a voxel was seen follows no pattern.
       const std::uint32_t keep = 0u - static_cast<std::uint32_t>(seen);
       const std::uint32_t id = (ids[slot] & keep) | (static_cast<std::uint32_t>(active) & ~keep);
       touched_blocks[touched] = block;
@@ -207,7 +215,11 @@ class BlockStore {
       active += !seen;
       slots[k] = id;
     };
-    for (std::size_t k = 0; k < n; ++k) step(k);
+    const std::size_t h = (n + 1) / 2;
+    for (std::size_t k = 0; k < h; ++k) {
+      step(k, h);
+      if (h + k < n) step(h + k, n);
+    }
     active_count_ = active;
     touched_count_ = touched;
   }

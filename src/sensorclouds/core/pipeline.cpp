@@ -180,10 +180,17 @@ void allocate_and_touch(BlockStore& store, Staging& st, std::size_t count, std::
                                          : BlockStore::slot_of(b, local_index(x, y, z));
     }
   }
-  if (store.active_count() + count <= store.active_capacity()) {
-    store.touch_all(st.ids.data(), count);
-  } else {
-    for (std::size_t k = 0; k < count; ++k) {
+  // In groups at fixed places of the frame (the staging areas start at multiples of the group),
+  // so chunks and wide slices number the voxels alike. A group that may not fit is numbered in
+  // point order, each voxel checked: the first come are kept.
+  static_assert(Staging::kChunk % BlockStore::kTouchGroup == 0);
+  for (std::size_t g0 = 0; g0 < count; g0 += BlockStore::kTouchGroup) {
+    const std::size_t g = std::min(BlockStore::kTouchGroup, count - g0);
+    if (store.active_count() + g <= store.active_capacity()) {
+      store.touch_all(st.ids.data() + g0, g);
+      continue;
+    }
+    for (std::size_t k = g0; k < g0 + g; ++k) {
       const std::uint32_t slot = st.ids[k];
       if (slot == BlockStore::kNone) continue;
       const std::uint32_t id = store.touch(BlockStore::block_of(slot), BlockStore::local_of(slot));
