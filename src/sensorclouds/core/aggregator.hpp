@@ -155,23 +155,37 @@ class AggregatorGroup final : public AggregatorNode {
   }
 
   void finalize(BlockStore& store, Executor& executor) const override {
-    Cell* cells = reinterpret_cast<Cell*>(store.frame_column(state_column_));
+    const Cell* const cells = reinterpret_cast<const Cell*>(store.frame_column(state_column_));
+    // Output addresses from locals: read through the store for every voxel they would be
+    // reloaded after each store to an output. A frame output is indexed by the voxel's number;
+    // a persistent one lives in the voxel's block, at the column's place in block 0 plus the
+    // block's offset.
+    std::array<std::byte*, K> base{};
+    for (std::size_t j = 0; j < K; ++j) {
+      base[j] = kFrameOutput ? store.frame_column(output_columns_[j])
+                             : store.block_column(0, output_columns_[j]);
+    }
+    const std::size_t block_bytes = store.block_bytes();
+    const std::uint32_t* const slots = store.active_slots().data();
+    const A a = a_;
+    const Out initial = initial_;
     executor.parallel_for(store.active_count(), 4096, [&](std::size_t begin, std::size_t end) {
       for (std::size_t id = begin; id < end; ++id) {
         const Cell& c = cells[id];
         for (std::size_t j = 0; j < K; ++j) {
           Out* out;
           if constexpr (kFrameOutput) {
-            out = reinterpret_cast<Out*>(store.frame_column(output_columns_[j])) + id;
-            *out = initial_;  // a frame field is set on every active voxel
+            out = reinterpret_cast<Out*>(base[j]) + id;
+            *out = initial;  // a frame field is set on every active voxel
           } else {
-            out = reinterpret_cast<Out*>(
-                store.element(output_columns_[j], static_cast<std::uint32_t>(id)));
+            const std::uint32_t s = slots[id];
+            out = reinterpret_cast<Out*>(base[j] + BlockStore::block_of(s) * block_bytes) +
+                  BlockStore::local_of(s);
           }
-          if constexpr (requires { a_.finalize(c.s[j], c.shared, *out); }) {
-            a_.finalize(c.s[j], c.shared, *out);
+          if constexpr (requires { a.finalize(c.s[j], c.shared, *out); }) {
+            a.finalize(c.s[j], c.shared, *out);
           } else {
-            a_.finalize(c.s[j], *out);
+            a.finalize(c.s[j], *out);
           }
         }
       }
