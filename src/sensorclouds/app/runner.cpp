@@ -1,6 +1,10 @@
 #include "sensorclouds/app/runner.hpp"
 
 #include <fmt/core.h>
+#include <sched.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -9,11 +13,6 @@
 #include <mutex>
 #include <optional>
 #include <thread>
-
-#include <sched.h>
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <unistd.h>
 
 #include "sensorclouds/app/model_snapshot.hpp"
 #include "sensorclouds/app/recorder.hpp"

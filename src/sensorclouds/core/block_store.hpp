@@ -138,23 +138,16 @@ class BlockStore {
   /// Marks a voxel of a block active and returns its number in the active set; kNone when the
   /// active set is full.
   std::uint32_t touch(std::uint32_t block, std::uint32_t local) {
-    const Mask bit = Mask{1} << local;
-    std::uint32_t* ids = active_id_.get() + std::size_t{block} * kVoxels;
-    if ((active_mask_[block] & bit) != 0) return ids[local];
-    if (active_count_ == capacity_.active_voxels) return kNone;
-    if (active_mask_[block] == 0) touched_[touched_count_++] = block;
-    active_mask_[block] |= bit;
-    const auto id = static_cast<std::uint32_t>(active_count_++);
-    ids[local] = id;
-    active_slot_[id] = slot_of(block, local);
+    std::uint32_t id;
+    touch_bits(block, Mask{1} << local, &id);
     return id;
   }
   /// touch() for the voxels of one block whose bits are set, in increasing local order: their
   /// numbers go to out[0, popcount(bits)) (kNone once the active set is full). Returns how
   /// many got none.
   std::size_t touch_bits(std::uint32_t block, Mask bits, std::uint32_t* out) {
-    Mask mask = active_mask_[block];  // in a register while the block's voxels are numbered
-    if (mask == 0 && bits != 0) touched_[touched_count_++] = block;
+    const Mask before = active_mask_[block];
+    Mask mask = before;  // in a register while the block's voxels are numbered
     std::uint32_t* ids = active_id_.get() + std::size_t{block} * kVoxels;
     std::size_t full = 0;
     for (; bits != 0; bits &= bits - 1) {
@@ -174,6 +167,8 @@ class BlockStore {
       }
       *out++ = id;
     }
+    // Listed once, when its first voxel entered (not when a full active set turned all away).
+    if (before == 0 && mask != 0) touched_[touched_count_++] = block;
     active_mask_[block] = mask;
     return full;
   }

@@ -176,8 +176,8 @@ void allocate_and_touch(BlockStore& store, Staging& st, std::size_t count, std::
                                                      static_cast<std::uint32_t>(y >> e),
                                                      static_cast<std::uint32_t>(z >> e));
       counts.overflow += b == BlockStore::kNone;
-      st.ids[k] = b == BlockStore::kNone ? BlockStore::kNone
-                                         : BlockStore::slot_of(b, local_index(x, y, z));
+      st.ids[k] =
+          b == BlockStore::kNone ? BlockStore::kNone : BlockStore::slot_of(b, local_index(x, y, z));
     }
   }
   // In groups at fixed places of the frame (the staging areas start at multiples of the group),
@@ -701,17 +701,20 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
   const Grid::Mapping& mapping = grid_.mapping();
   const std::size_t slices = (points + kWideEntries - 1) / kWideEntries;
   const auto area = [&](std::size_t s) -> Staging& { return *step.wide[s % step.wide.size()]; };
-  const auto count_of = [&](std::size_t s) { return std::min(kWideEntries, points - s * kWideEntries); };
+  const auto count_of = [&](std::size_t s) {
+    return std::min(kWideEntries, points - s * kWideEntries);
+  };
   const auto chunks_of = [&](std::size_t s) {
     return (count_of(s) + Staging::kChunk - 1) / Staging::kChunk;
   };
   const auto kernel = [&](std::size_t s, std::size_t ch) {
     const std::size_t off = ch * Staging::kChunk;
     const std::size_t n = std::min(Staging::kChunk, count_of(s) - off);
-    step.node->run(step.data_columns.data(), s * kWideEntries + off, n, area(s), ctx, mapping,
-                   off);
+    step.node->run(step.data_columns.data(), s * kWideEntries + off, n, area(s), ctx, mapping, off);
   };
-  std::array<std::size_t, 3> missing{};
+  // Voxels of the slice looked up last whose block was missing (read by its numbering, before
+  // the next slice's lookups).
+  std::size_t missing = 0;
   const auto find = [&](std::size_t s) {
     std::fill(impl_->thread_counts.begin(), impl_->thread_counts.end(), InsertCounts{});
     std::fill(impl_->thread_missing.begin(), impl_->thread_missing.end(), 0);
@@ -719,14 +722,14 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
     const std::size_t m = count_of(s);
     executor_.parallel_for(chunks_of(s), 4, [&](std::size_t c0, std::size_t c1) {
       const auto t = static_cast<std::size_t>(executor_.thread_index());
-      impl_->thread_missing[t] += find_slots(*store_, w, c0 * Staging::kChunk,
-                                             std::min(m, c1 * Staging::kChunk),
-                                             impl_->thread_counts[t]);
+      impl_->thread_missing[t] +=
+          find_slots(*store_, w, c0 * Staging::kChunk, std::min(m, c1 * Staging::kChunk),
+                     impl_->thread_counts[t]);
     });
-    missing[s % missing.size()] = 0;
+    missing = 0;
     for (std::size_t t = 0; t < impl_->thread_counts.size(); ++t) {
       c += impl_->thread_counts[t];
-      missing[s % missing.size()] += impl_->thread_missing[t];
+      missing += impl_->thread_missing[t];
     }
   };
   const auto accumulate = [&](std::size_t s, std::size_t feed) {
@@ -747,7 +750,7 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
     executor_.parallel_for(1 + feeds + next, 1, [&](std::size_t i0, std::size_t i1) {
       for (std::size_t i = i0; i < i1; ++i) {
         if (i == 0) {
-          allocate_and_touch(*store_, area(s), count_of(s), missing[s % missing.size()], numbered);
+          allocate_and_touch(*store_, area(s), count_of(s), missing, numbered);
         } else if (i <= feeds) {
           accumulate(s - 1, i - 1);
         } else {
