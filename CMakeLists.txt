@@ -12,7 +12,10 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
-option(SC_NATIVE "Compile our own code with -march=native (never the PCL-facing benchmarks)" OFF)
+# The README's commands build on the machine that runs the cell: our code is compiled for its
+# CPU (the block lookups and the finalize passes vectorise with its gathers). Set OFF for a
+# binary that runs on any x86-64.
+option(SC_NATIVE "Compile our own code with -march=native (never the PCL-facing benchmarks)" ON)
 option(SC_BUILD_TESTS "Build the tests" ON)
 option(SC_BUILD_BENCH "Build the benchmarks" ON)
 set(SC_SANITIZE "" CACHE STRING "Sanitizers for our code, e.g. address,undefined or thread; empty for none")
@@ -28,6 +31,11 @@ target_compile_options(sc_flags INTERFACE
   -fno-trapping-math)
 if(SC_NATIVE)
   target_compile_options(sc_flags INTERFACE -march=native)
+  # GCC 12's own AVX-512 headers trip its uninitialised-value warnings where Eigen reduces a
+  # vector (GCC bug 105593, fixed in 13); the portable build (SC_NATIVE=OFF) still checks them.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(sc_flags INTERFACE -Wno-uninitialized -Wno-maybe-uninitialized)
+  endif()
 endif()
 if(SC_SANITIZE)
   target_compile_options(sc_flags INTERFACE -fsanitize=${SC_SANITIZE} -fno-omit-frame-pointer)

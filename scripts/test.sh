@@ -11,7 +11,7 @@ ctest --test-dir build --output-on-failure --parallel "$(nproc)"
 sanitized=(sc_aggregator_reference_test sc_build_errors_test sc_model_memory_test sc_io_test
   sc_io_ply_test sc_io_depth_images_test sc_io_frame_log_test sc_voxelize_test sc_inserters_test)
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSC_SANITIZE=address,undefined \
-  -DSC_BUILD_BENCH=OFF >/dev/null
+  -DSC_NATIVE=OFF -DSC_BUILD_BENCH=OFF >/dev/null
 cmake --build build-asan --parallel "$(nproc)" --target "${sanitized[@]}"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 for t in "${sanitized[@]}"; do
@@ -20,7 +20,7 @@ for t in "${sanitized[@]}"; do
 done
 
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSC_SANITIZE=thread \
-  -DSC_BUILD_BENCH=OFF >/dev/null
+  -DSC_NATIVE=OFF -DSC_BUILD_BENCH=OFF >/dev/null
 cmake --build build-tsan --parallel "$(nproc)" --target sc_frame_buffer_test
 echo "== sc_frame_buffer_test (thread)"
 TSAN_OPTIONS=halt_on_error=1 build-tsan/bin/sc_frame_buffer_test --gtest_brief=1

@@ -169,23 +169,38 @@ class AggregatorGroup final : public AggregatorNode {
     const std::uint32_t* const slots = store.active_slots().data();
     const A a = a_;
     const Out initial = initial_;
+    const auto finalize_one = [&a](const Cell& c, std::size_t j, Out& out) {
+      if constexpr (requires { a.finalize(c.s[j], c.shared, out); }) {
+        a.finalize(c.s[j], c.shared, out);
+      } else {
+        a.finalize(c.s[j], out);
+      }
+    };
     executor.parallel_for(store.active_count(), 4096, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t id = begin; id < end; ++id) {
-        const Cell& c = cells[id];
-        for (std::size_t j = 0; j < K; ++j) {
-          Out* out;
-          if constexpr (kFrameOutput) {
-            out = reinterpret_cast<Out*>(base[j]) + id;
-            *out = initial;  // a frame field is set on every active voxel
-          } else {
-            const std::uint32_t s = slots[id];
-            out = reinterpret_cast<Out*>(base[j] + BlockStore::block_of(s) * block_bytes) +
-                  BlockStore::local_of(s);
+      if constexpr (kFrameOutput) {
+        // Each value built in a register from the field's initial value (a frame field is set
+        // on every active voxel) and stored once. The outputs are columns of their own, apart
+        // from the state: no iteration's stores reach another's state, so the loop vectorises.
+        std::array<Out*, K> out{};
+        for (std::size_t j = 0; j < K; ++j) out[j] = reinterpret_cast<Out*>(base[j]);
+        const Out init = initial;  // in a register, not read through the capture per voxel
+        const Cell* const state = cells;
+#pragma GCC ivdep
+        for (std::size_t id = begin; id < end; ++id) {
+          for (std::size_t j = 0; j < K; ++j) {
+            Out v = init;
+            finalize_one(state[id], j, v);
+            out[j][id] = v;
           }
-          if constexpr (requires { a.finalize(c.s[j], c.shared, *out); }) {
-            a.finalize(c.s[j], c.shared, *out);
-          } else {
-            a.finalize(c.s[j], *out);
+        }
+      } else {
+        for (std::size_t id = begin; id < end; ++id) {
+          const std::uint32_t s = slots[id];
+          for (std::size_t j = 0; j < K; ++j) {
+            finalize_one(
+                cells[id], j,
+                reinterpret_cast<Out*>(base[j] + BlockStore::block_of(s) *
+                                                     block_bytes)[BlockStore::local_of(s)]);
           }
         }
       }

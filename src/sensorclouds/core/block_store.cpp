@@ -36,9 +36,9 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   if (capacity_.blocks == 0 || capacity_.active_voxels == 0) {
     throw std::invalid_argument("block store: capacities must be at least one block and one voxel");
   }
-  if (capacity_.blocks >= (std::size_t{1} << 26) ||
+  if (capacity_.blocks >= (std::size_t{1} << 25) ||
       capacity_.active_voxels >= (std::size_t{1} << 31)) {
-    throw std::invalid_argument("block store: capacity beyond 2^26 blocks or 2^31 active voxels");
+    throw std::invalid_argument("block store: capacity beyond 2^25 blocks or 2^31 active voxels");
   }
   const std::size_t blocks = capacity_.blocks, active = capacity_.active_voxels;
 
@@ -87,6 +87,8 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   super_dim_ = (blocks_per_axis(grid.n()) + (1u << kSuperBits) - 1) >> kSuperBits;
   const std::size_t supers = std::size_t{super_dim_} * super_dim_ * super_dim_;
   // Superblock tables are 16 KiB each: bound them by the blocks they could hold at 1/64 fill.
+  // With fewer than 2^25 blocks that is fewer than 2^19 tables, 2^31 entries: Index::find's
+  // signed 32-bit offsets hold.
   const std::size_t super_capacity = std::min(supers, std::max<std::size_t>(64, blocks / 64));
   super_of_.assign(supers, kNone);
   super_blocks_.assign(super_capacity << (3 * kSuperBits), kNone);

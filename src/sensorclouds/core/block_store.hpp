@@ -131,6 +131,27 @@ class BlockStore {
     if (s == kNone) return kNone;
     return super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
   }
+  /// The index as plain pointers, for loops that look up many blocks: the compiler cannot tell
+  /// the tables from the uint32 arrays such a loop writes, and would reload them per voxel.
+  struct Index {
+    const std::uint32_t* super_of;
+    const std::uint32_t* super_blocks;
+    std::uint32_t super_dim;
+    std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+      const std::uint32_t s =
+          super_of[((bz >> kSuperBits) * super_dim + (by >> kSuperBits)) * super_dim +
+                   (bx >> kSuperBits)];
+      // Loaded whether or not the superblock exists (table 0 always does), at a signed 32-bit
+      // offset (there are fewer than 2^31 entries: see the constructor), so that a loop of
+      // lookups vectorises into gathers of 16.
+      const std::uint32_t table = s == kNone ? 0 : s;
+      const auto at =
+          static_cast<std::int32_t>((table << (3 * kSuperBits)) | sub_index(bx, by, bz));
+      const std::uint32_t b = super_blocks[at];
+      return s == kNone ? kNone : b;
+    }
+  };
+  Index index() const { return {super_of_.data(), super_blocks_.data(), super_dim_}; }
   std::array<std::uint32_t, 3> block_coords(std::uint32_t block) const { return coords_[block]; }
   std::span<const std::uint32_t> live_blocks() const { return {live_.get(), live_count_}; }
 

@@ -138,23 +138,41 @@ constexpr std::uint32_t kMissing = BlockStore::kNone - 1;
 
 // Entries [begin, end): each voxel's slot where its block exists (read-only, so several threads
 // may run it at once), kMissing where not, kNone for dropped points (counted).
+//
+// Without a branch per point, so that it vectorises where gathers exist: a dropped point (a
+// negative x, y or z) is looked up at voxel (0, 0, 0) and its slot then masked to kNone; the
+// drops are counted in a second pass over the range, run only when there were any.
 std::size_t find_slots(const BlockStore& store, Staging& st, std::size_t begin, std::size_t end,
                        InsertCounts& counts) {
   constexpr int e = BlockStore::kEdgeBits;
-  std::size_t missing = 0;
+  const BlockStore::Index index = store.index();
+  const std::int32_t* const ix = st.ix.data();
+  const std::int32_t* const iy = st.iy.data();
+  const std::int32_t* const iz = st.iz.data();
+  std::uint32_t* const ids = st.ids.data();
+  std::uint32_t missing = 0;
+  std::int32_t any_dropped = 0;
+#pragma GCC ivdep
   for (std::size_t k = begin; k < end; ++k) {
-    const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
-    std::uint32_t slot = BlockStore::kNone;
-    if ((x | y | z) >= 0) [[likely]] {
-      const std::uint32_t b =
-          store.find(static_cast<std::uint32_t>(x >> e), static_cast<std::uint32_t>(y >> e),
-                     static_cast<std::uint32_t>(z >> e));
-      slot = b == BlockStore::kNone ? kMissing : BlockStore::slot_of(b, local_index(x, y, z));
-      missing += b == BlockStore::kNone;
-    } else {
-      count_drop(x, counts);
+    const std::int32_t bad = (ix[k] | iy[k] | iz[k]) >> 31;  // all ones for a dropped point
+    any_dropped |= bad;
+    const auto x = static_cast<std::uint32_t>(ix[k] & ~bad);
+    const auto y = static_cast<std::uint32_t>(iy[k] & ~bad);
+    const auto z = static_cast<std::uint32_t>(iz[k] & ~bad);
+    const std::uint32_t b = index.find(x >> e, y >> e, z >> e);
+    const std::uint32_t found =
+        b == BlockStore::kNone ? kMissing
+                               : BlockStore::slot_of(b, local_index(static_cast<std::int32_t>(x),
+                                                                    static_cast<std::int32_t>(y),
+                                                                    static_cast<std::int32_t>(z)));
+    const bool absent = bad == 0 && b == BlockStore::kNone;
+    missing += absent ? 1u : 0u;
+    ids[k] = bad != 0 ? BlockStore::kNone : found;
+  }
+  if (any_dropped != 0) {
+    for (std::size_t k = begin; k < end; ++k) {
+      if ((ix[k] | iy[k] | iz[k]) < 0) count_drop(ix[k], counts);
     }
-    st.ids[k] = slot;
   }
   return missing;
 }
