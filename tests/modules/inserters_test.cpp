@@ -2,8 +2,10 @@
 // camera, a wall scanned by a laser, and a thermal image projected onto voxels with occlusion.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <vector>
 
 #include "sensorclouds/core/sensor_cloud.hpp"
@@ -275,6 +277,132 @@ TEST(ThermalProjection, VisibleVoxelsGetTheirPixelsTemperatureAndHiddenOnesNone)
   EXPECT_GE(counts.occluded, wall_hidden);
   EXPECT_GT(counts.sampled, box + wall_seen);
 }
+
+// Against a brute-force projection: each voxel's footprint is every pixel of the image whose
+// centre lies within half a voxel of the voxel's projection on both axes (and at least its own
+// pixel), tested pixel by pixel; the nearest depth of each pixel over all footprints; a voxel in
+// view is sampled unless it lies behind the nearest depth at its own pixel by more than the
+// margin. The voxels lie between 0.2 m (footprints up to 8 x 8 pixels) and 3 m (one pixel), and
+// behind the camera and beside the image; the camera sits at the origin, so its frame is the
+// world's and the projection's arithmetic is reproduced exactly.
+class ThermalProjectionBruteForce : public ::testing::TestWithParam<int> {};
+
+TEST_P(ThermalProjectionBruteForce, EveryVoxelsTemperatureAndTheCountsMatch) {
+  const sc::PinholeIntrinsics K{40, 30, 30.0, 30.0, 19.5, 14.5};
+  constexpr float kMargin = 0.1f;
+  constexpr double kResolution = 0.05;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> lateral(-2.0f, 2.0f), depth(-0.5f, 3.0f);
+  std::uniform_real_distribution<float> warmth(20.0f, 40.0f);
+  std::vector<float> x, y, z;
+  for (int i = 0; i < 6000; ++i) {
+    x.push_back(lateral(rng));
+    y.push_back(0.75f * lateral(rng));
+    z.push_back(depth(rng));
+  }
+  std::uniform_real_distribution<float> close(0.15f, 0.45f), across(0.0f, 0.25f);
+  for (int i = 0; i < 100; ++i) {  // near the camera, in a corner of the view
+    z.push_back(close(rng));
+    x.push_back((across(rng) - 0.6f) * z.back());
+    y.push_back((across(rng) - 0.45f) * z.back());
+  }
+  std::vector<float> temperature(K.pixel_count());
+  for (float& t : temperature) t = warmth(rng);
+
+  sc::Device geo("geo", sc::xyz_fields());
+  geo.register_inserter<sc::PointsInserter>();
+  sc::Device thermal("thermal", {{"temperature", sc::FieldType::f32}});
+  thermal.set_kind(sc::FrameKind::image).set_intrinsics(K);
+  thermal.register_inserter(sc::ThermalProjection{.intrinsics = K, .occlusion_margin_m = kMargin});
+  sc::SensorCloud cloud(128, kResolution, sc::Origin::center(),
+                        sc::PipelineOptions{.threads = GetParam()});
+  cloud.add_devices(geo, thermal)
+      .complete_device_registration()
+      .register_aggregator<sc::Mean>({"x", "y", "z"});
+  cloud.build_pipeline();
+  const std::array<sc::FrameColumn, 3> pc = {sc::FrameColumn{"x", sc::FieldType::f32, x.data()},
+                                             sc::FrameColumn{"y", sc::FieldType::f32, y.data()},
+                                             sc::FrameColumn{"z", sc::FieldType::f32, z.data()}};
+  const std::array<sc::FrameColumn, 1> tc = {
+      sc::FrameColumn{"temperature", sc::FieldType::f32, temperature.data()}};
+  geo.submit({0.0, 1, x.size(), pc});
+  thermal.submit({0.0, 1, temperature.size(), tc, K.width, K.height});
+  cloud.execute_pipeline();
+  const sc::Pipeline& p = cloud.pipeline();
+
+  // The reference, voxel by voxel and pixel by pixel.
+  struct Seen {
+    sc::VoxelIndex voxel;
+    float z;
+    int pixel;  // -1: out of view
+  };
+  std::vector<Seen> voxels;
+  std::vector<float> nearest(K.pixel_count(), std::numeric_limits<float>::infinity());
+  const auto w = static_cast<int>(K.width), h = static_cast<int>(K.height);
+  const auto fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy);
+  const auto cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
+  const float half_voxel = static_cast<float>(kResolution) * 0.5f * std::max(fx, fy);
+  std::size_t near_ones = 0;  // footprints wider than 3 pixels
+  p.for_each_active([&](sc::VoxelIndex v) {
+    const float px = *p.value<float>("x", v), py = *p.value<float>("y", v);
+    const float pz = *p.value<float>("z", v);
+    Seen s{v, pz, -1};
+    if (pz > 0.0f) {
+      const float inv_z = 1.0f / pz;
+      const float u = std::clamp(fx * px * inv_z + cx, -2.0f, static_cast<float>(w) + 2.0f);
+      const float r = std::clamp(fy * py * inv_z + cy, -2.0f, static_cast<float>(h) + 2.0f);
+      const int pu = static_cast<int>(std::floor(u + 0.5f));
+      const int pv = static_cast<int>(std::floor(r + 0.5f));
+      if (pu >= 0 && pv >= 0 && pu < w && pv < h) {
+        s.pixel = pv * w + pu;
+        const float half = half_voxel * inv_z;
+        int covered_columns = 0;
+        for (int row = 0; row < h; ++row) {
+          for (int col = 0; col < w; ++col) {
+            const bool in_u =
+                (static_cast<float>(col) >= u - half && static_cast<float>(col) <= u + half) ||
+                col == pu;
+            const bool in_v =
+                (static_cast<float>(row) >= r - half && static_cast<float>(row) <= r + half) ||
+                row == pv;
+            if (in_u && in_v) {
+              nearest[row * w + col] = std::min(nearest[row * w + col], pz);
+              covered_columns += row == pv;
+            }
+          }
+        }
+        near_ones += covered_columns > 3;
+      }
+    }
+    voxels.push_back(s);
+  });
+  std::size_t sampled = 0, occluded = 0, outside = 0, wrong = 0;
+  for (const Seen& s : voxels) {
+    const float t = *p.value<float>("temperature", s.voxel);
+    if (s.pixel < 0) {
+      ++outside;
+      wrong += !std::isnan(t);
+    } else if (s.z > nearest[static_cast<std::size_t>(s.pixel)] + kMargin) {
+      ++occluded;
+      wrong += !std::isnan(t);
+    } else {
+      ++sampled;
+      wrong += t != temperature[static_cast<std::size_t>(s.pixel)];
+    }
+  }
+  EXPECT_EQ(wrong, 0u);
+  // The scene exercises every case.
+  EXPECT_GT(near_ones, 20u);
+  EXPECT_GT(outside, 500u);
+  EXPECT_GT(occluded, 500u);
+  EXPECT_GT(sampled, 200u);
+  const auto& counts = static_cast<const sc::ProjectionNode&>(*thermal.projections()[0]).counts();
+  EXPECT_EQ(counts.sampled, sampled);
+  EXPECT_EQ(counts.occluded, occluded);
+  EXPECT_EQ(counts.outside, outside);
+}
+
+INSTANTIATE_TEST_SUITE_P(Threads, ThermalProjectionBruteForce, ::testing::Values(1, 2));
 
 TEST(ThermalProjection, ACycleWithoutAThermalFrameLeavesNoTemperature) {
   const sc::PinholeIntrinsics K{16, 12, 10.0, 10.0, 7.5, 5.5};

@@ -108,6 +108,7 @@ class ProjectionNodeImpl final : public ProjectionNode {
     thread_counts_.assign(threads_, ProjectionCounts{});
     pixel_of_.resize(active_capacity);
     z_of_.resize(active_capacity);
+    shown_.resize(active_capacity);
   }
 
   void run(BlockStore& store, const Grid& grid, Executor& pipeline_executor) override {
@@ -158,8 +159,8 @@ class ProjectionNodeImpl final : public ProjectionNode {
     // projection of a batch in one branch-free loop, then its footprints.
     const std::array<const float*, 3> xyz = dense_position(store);
     // R (column-major) and t as plain scalars, which the batch loop below keeps in registers.
-    const float r0 = R(0, 0), r1 = R(1, 0), r2 = R(2, 0), r3 = R(0, 1), r4 = R(1, 1),
-                r5 = R(2, 1), r6 = R(0, 2), r7 = R(1, 2), r8 = R(2, 2);
+    const float r0 = R(0, 0), r1 = R(1, 0), r2 = R(2, 0), r3 = R(0, 1), r4 = R(1, 1), r5 = R(2, 1),
+                r6 = R(0, 2), r7 = R(1, 2), r8 = R(2, 2);
     const float tx = t.x(), ty = t.y(), tz = t.z();
     executor.parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
       float* depth = depth_.data() + thread_slot() * pixels_;
@@ -209,12 +210,16 @@ class ProjectionNodeImpl final : public ProjectionNode {
           z_out[j] = qz;
         }
         for (std::size_t j = 0; j < m; ++j) {
-          if (pixel_of_[b0 + j] == kNoPixel) continue;
-          const float z = z_of_[b0 + j];
-          for (std::int32_t y = bv0[j]; y <= bv1[j]; ++y) {
-            float* row = depth + static_cast<std::ptrdiff_t>(y) * wi;
-            for (std::int32_t x = bu0[j]; x <= bu1[j]; ++x) row[x] = std::min(row[x], z);
+          const bool in_view = pixel_out[j] != kNoPixel;
+          if (in_view && (bu1[j] - bu0[j] > 2 || bv1[j] - bv0[j] > 2)) [[unlikely]] {
+            // A voxel near the camera covers more than 3 x 3 pixels.
+            for (std::int32_t y = bv0[j]; y <= bv1[j]; ++y) {
+              float* row = depth + static_cast<std::ptrdiff_t>(y) * wi;
+              for (std::int32_t x = bu0[j]; x <= bu1[j]; ++x) row[x] = std::min(row[x], z_out[j]);
+            }
+            continue;
           }
+          splat_3x3(depth, wi, in_view, bu0[j], bu1[j], bv0[j], bv1[j], z_out[j]);
         }
       }
     });
@@ -224,30 +229,39 @@ class ProjectionNodeImpl final : public ProjectionNode {
       const float* other = depth_.data() + b * pixels_;
       for (std::size_t i = 0; i < pixels_; ++i) depth_[i] = std::min(depth_[i], other[i]);
     }
-    // Pass 2: the visible voxels sample the image.
+    // Pass 2: which voxels the camera sees (in view, and not behind the nearest depth at their
+    // pixel by more than the margin), listed by a loop without branches, whose outcome follows
+    // no pattern; every voxel's frame outputs reset; then the kernel on the listed voxels.
     const float margin = module_.occlusion_margin_m;
     std::fill(thread_counts_.begin(), thread_counts_.end(), ProjectionCounts{});
     executor.parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
+      const std::uint32_t* const pixel = pixel_of_.data();
+      const float* const z = z_of_.data();
+      const float* const nearest = depth_.data();
+      std::uint32_t* const shown = shown_.data() + begin;  // this range's part of the list
+      const float within = margin;
+      std::size_t count = 0, outside = 0;
+      for (std::size_t id = begin; id < end; ++id) {
+        const bool in_view = pixel[id] != kNoPixel;
+        const bool visible = in_view & !(z[id] > nearest[in_view ? pixel[id] : 0] + within);
+        shown[count] = static_cast<std::uint32_t>(id);
+        count += visible;
+        outside += !in_view;
+      }
       ProjectionCounts& counts = thread_counts_[thread_slot()];
+      counts.sampled += count;
+      counts.outside += outside;
+      counts.occluded += end - begin - count - outside;
+      for_each_voxel(store, grid, begin, end,
+                     [](VoxelView<C>& v, std::size_t) { v.clear_frame_outputs(); });
       PixelInput<C> pixel_in = px;
-      for_each_voxel(store, grid, begin, end, [&](VoxelView<C>& v, std::size_t id) {
-        v.clear_frame_outputs();
-        const std::uint32_t pixel = pixel_of_[id];
-        if (pixel == kNoPixel) {
-          ++counts.outside;
-          return;
-        }
-        const float z = z_of_[id];
-        if (z > depth_[pixel] + margin) {
-          ++counts.occluded;
-          return;
-        }
-        pixel_in.index_ = pixel;
-        pixel_in.u_ = static_cast<std::uint32_t>(pixel % static_cast<std::uint32_t>(w));
-        pixel_in.v_ = static_cast<std::uint32_t>(pixel / static_cast<std::uint32_t>(w));
-        pixel_in.depth_ = z;
+      const auto width = static_cast<std::uint32_t>(w);
+      for_each_listed(store, grid, shown, count, [&](VoxelView<C>& v, std::size_t id) {
+        pixel_in.index_ = pixel[id];
+        pixel_in.u_ = pixel[id] % width;
+        pixel_in.v_ = pixel[id] / width;
+        pixel_in.depth_ = z[id];
         module_(v, pixel_in);
-        ++counts.sampled;
       });
     });
     for (const ProjectionCounts& c : thread_counts_) {
@@ -269,6 +283,35 @@ class ProjectionNodeImpl final : public ProjectionNode {
   // Voxels per batch of pass 1.
   static constexpr std::size_t kBatch = 256;
 
+  /// The nearest depth z into the pixels [u0, u1] x [v0, v1] of a row-major depth buffer of
+  /// width w, for a footprint of at most 3 x 3 pixels, without a branch: always three columns
+  /// and three rows, the last repeated where the footprint is narrower (a minimum taken twice
+  /// ends the same). All nine loads come before the stores, so none waits on this voxel's own
+  /// store to a repeated pixel. A voxel out of view rewrites pixel (0, 0) with its own value.
+  static void splat_3x3(float* depth, std::int32_t w, bool in_view, std::int32_t u0,
+                        std::int32_t u1, std::int32_t v0, std::int32_t v1, float z) {
+    const std::int32_t x0 = in_view ? u0 : 0, x1 = in_view ? std::min(u0 + 1, u1) : 0,
+                       x2 = in_view ? u1 : 0;
+    const std::int32_t y0 = in_view ? v0 : 0, y1 = in_view ? std::min(v0 + 1, v1) : 0,
+                       y2 = in_view ? v1 : 0;
+    const float d = in_view ? z : std::numeric_limits<float>::infinity();
+    float* const r0 = depth + static_cast<std::ptrdiff_t>(y0) * w;
+    float* const r1 = depth + static_cast<std::ptrdiff_t>(y1) * w;
+    float* const r2 = depth + static_cast<std::ptrdiff_t>(y2) * w;
+    const float a00 = r0[x0], a01 = r0[x1], a02 = r0[x2];
+    const float a10 = r1[x0], a11 = r1[x1], a12 = r1[x2];
+    const float a20 = r2[x0], a21 = r2[x1], a22 = r2[x2];
+    r0[x0] = std::min(a00, d);
+    r0[x1] = std::min(a01, d);
+    r0[x2] = std::min(a02, d);
+    r1[x0] = std::min(a10, d);
+    r1[x1] = std::min(a11, d);
+    r1[x2] = std::min(a12, d);
+    r2[x0] = std::min(a20, d);
+    r2[x1] = std::min(a21, d);
+    r2[x2] = std::min(a22, d);
+  }
+
   /// The x, y, z columns when all three are frame fields (indexed by the active number), else
   /// nulls.
   std::array<const float*, 3> dense_position(const BlockStore& store) const {
@@ -287,6 +330,19 @@ class ProjectionNodeImpl final : public ProjectionNode {
   template <class F>
   void for_each_voxel(BlockStore& store, const Grid& grid, std::size_t begin, std::size_t end,
                       const F& f) const {
+    visit(
+        store, grid, end - begin, [begin](std::size_t k) { return begin + k; }, f);
+  }
+  /// f(view, id) for the active voxels ids[0, count).
+  template <class F>
+  void for_each_listed(BlockStore& store, const Grid& grid, const std::uint32_t* ids,
+                       std::size_t count, const F& f) const {
+    visit(
+        store, grid, count, [ids](std::size_t k) { return std::size_t{ids[k]}; }, f);
+  }
+  template <class Id, class F>
+  void visit(BlockStore& store, const Grid& grid, std::size_t count, const Id& id_of,
+             const F& f) const {
     VoxelView<C> v;
     v.grid_ = &grid;
     v.store_ = &store;
@@ -299,7 +355,8 @@ class ProjectionNodeImpl final : public ProjectionNode {
     }
     const auto slots_of_id = store.active_slots();
     std::uint32_t block = BlockStore::kNone;
-    for (std::size_t id = begin; id < end; ++id) {
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::size_t id = id_of(k);
       const std::uint32_t slot = slots_of_id[id];
       if (BlockStore::block_of(slot) != block) {
         block = BlockStore::block_of(slot);
@@ -323,6 +380,7 @@ class ProjectionNodeImpl final : public ProjectionNode {
   std::vector<ProjectionCounts> thread_counts_;
   std::vector<std::uint32_t> pixel_of_;  // per active voxel: its pixel, or kNoPixel
   std::vector<float> z_of_;              // per active voxel: its depth along the optical axis
+  std::vector<std::uint32_t> shown_;     // per parallel range, from its start: its visible voxels
 };
 
 }  // namespace sc
