@@ -28,7 +28,10 @@ add_library(sc_flags INTERFACE)
 target_compile_options(sc_flags INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Werror
   # floor() and float->int conversions vectorise only without trapping maths.
-  -fno-trapping-math)
+  -fno-trapping-math
+  # No fused multiply-adds unless written: a model comes out bit for bit the same whether or not
+  # the build targets a CPU that has them (SC_NATIVE), and voxel indices match the peers'.
+  -ffp-contract=off)
 if(SC_NATIVE)
   target_compile_options(sc_flags INTERFACE -march=native)
   # GCC 12's own AVX-512 headers trip its uninitialised-value warnings where Eigen reduces a
