@@ -34,6 +34,20 @@ struct Means {
   std::vector<sc::VoxelIndex> voxels;
 };
 
+// A point cloud to `geo` and a temperature image to `thermal`, both frame 1 at time 0.
+void submit_points_and_image(sc::Device& geo, const std::vector<float>& x,
+                             const std::vector<float>& y, const std::vector<float>& z,
+                             sc::Device& thermal, const std::vector<float>& temperature,
+                             const sc::PinholeIntrinsics& K) {
+  const std::array<sc::FrameColumn, 3> pc = {sc::FrameColumn{"x", sc::FieldType::f32, x.data()},
+                                             sc::FrameColumn{"y", sc::FieldType::f32, y.data()},
+                                             sc::FrameColumn{"z", sc::FieldType::f32, z.data()}};
+  const std::array<sc::FrameColumn, 1> tc = {
+      sc::FrameColumn{"temperature", sc::FieldType::f32, temperature.data()}};
+  geo.submit({0.0, 1, x.size(), pc});
+  thermal.submit({0.0, 1, temperature.size(), tc, K.width, K.height});
+}
+
 Means means(const sc::Pipeline& p) {
   Means m;
   p.for_each_active([&](sc::VoxelIndex v) {
@@ -234,13 +248,7 @@ TEST(ThermalProjection, VisibleVoxelsGetTheirPixelsTemperatureAndHiddenOnesNone)
   EXPECT_EQ(names[2], "thermal/thermal_projection");
   EXPECT_EQ(names[3], "range_filter");
 
-  const std::array<sc::FrameColumn, 3> pc = {sc::FrameColumn{"x", sc::FieldType::f32, x.data()},
-                                             sc::FrameColumn{"y", sc::FieldType::f32, y.data()},
-                                             sc::FrameColumn{"z", sc::FieldType::f32, z.data()}};
-  const std::array<sc::FrameColumn, 1> tc = {
-      sc::FrameColumn{"temperature", sc::FieldType::f32, temperature.data()}};
-  geo.submit({0.0, 1, x.size(), pc});
-  thermal.submit({0.0, 1, temperature.size(), tc, K.width, K.height});
+  submit_points_and_image(geo, x, y, z, thermal, temperature, K);
   cloud.execute_pipeline();
   const sc::Pipeline& p = cloud.pipeline();
   std::size_t box = 0, wall_hidden = 0, wall_seen = 0, wrong = 0;
@@ -320,13 +328,7 @@ TEST_P(ThermalProjectionBruteForce, EveryVoxelsTemperatureAndTheCountsMatch) {
       .complete_device_registration()
       .register_aggregator<sc::Mean>({"x", "y", "z"});
   cloud.build_pipeline();
-  const std::array<sc::FrameColumn, 3> pc = {sc::FrameColumn{"x", sc::FieldType::f32, x.data()},
-                                             sc::FrameColumn{"y", sc::FieldType::f32, y.data()},
-                                             sc::FrameColumn{"z", sc::FieldType::f32, z.data()}};
-  const std::array<sc::FrameColumn, 1> tc = {
-      sc::FrameColumn{"temperature", sc::FieldType::f32, temperature.data()}};
-  geo.submit({0.0, 1, x.size(), pc});
-  thermal.submit({0.0, 1, temperature.size(), tc, K.width, K.height});
+  submit_points_and_image(geo, x, y, z, thermal, temperature, K);
   cloud.execute_pipeline();
   const sc::Pipeline& p = cloud.pipeline();
 
