@@ -138,12 +138,13 @@ class BlockStore {
     const std::uint32_t* super_blocks;
     std::uint32_t super_dim;
     std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
-      const std::uint32_t s =
-          super_of[((bz >> kSuperBits) * super_dim + (by >> kSuperBits)) * super_dim +
-                   (bx >> kSuperBits)];
-      // Loaded whether or not the superblock exists (table 0 always does), at a signed 32-bit
-      // offset (there are fewer than 2^31 entries: see the constructor), so that a loop of
-      // lookups vectorises into gathers of 16.
+      // Both levels at signed 32-bit offsets, so that a loop of lookups vectorises into gathers
+      // of 16: the upper level has at most (4096 / 64)^3 entries, the lower fewer than 2^31 (see
+      // the constructor). The lower level is loaded whether or not the superblock exists
+      // (table 0 always does).
+      const auto upper = static_cast<std::int32_t>(
+          ((bz >> kSuperBits) * super_dim + (by >> kSuperBits)) * super_dim + (bx >> kSuperBits));
+      const std::uint32_t s = super_of[upper];
       const std::uint32_t table = s == kNone ? 0 : s;
       const auto at =
           static_cast<std::int32_t>((table << (3 * kSuperBits)) | sub_index(bx, by, bz));
