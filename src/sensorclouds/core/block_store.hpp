@@ -104,13 +104,8 @@ class BlockStore {
   // --- blocks -------------------------------------------------------------------------------
   /// The block at block coordinates (bx, by, bz), allocated on first use; kNone when full.
   std::uint32_t find_or_allocate(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
-    const std::uint32_t s = super_of_[super_index(bx, by, bz)];
-    if (s != kNone) {
-      const std::uint32_t b =
-          super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
-      if (b != kNone) return b;
-    }
-    return allocate_block(bx, by, bz);
+    const std::uint32_t b = find(bx, by, bz);
+    return b != kNone ? b : allocate_block(bx, by, bz);
   }
   /// Before allocating up to `blocks` blocks: without persistent fields, a block not active this
   /// cycle holds nothing, so when the pool runs short such blocks go back to it. O(live blocks),
@@ -127,9 +122,7 @@ class BlockStore {
   /// The block at those coordinates, or kNone (never allocates; safe to call from several
   /// threads while nothing allocates).
   std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
-    const std::uint32_t s = super_of_[super_index(bx, by, bz)];
-    if (s == kNone) return kNone;
-    return super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
+    return index().find(bx, by, bz);
   }
   /// The index as plain pointers, for loops that look up many blocks: the compiler cannot tell
   /// the tables from the uint32 arrays such a loop writes, and would reload them per voxel.
