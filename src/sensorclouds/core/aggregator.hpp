@@ -17,6 +17,7 @@
 // The state is reset as a voxel enters the cycle's active set, so a voxel starts every cycle empty.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstring>
 #include <memory>
@@ -145,10 +146,12 @@ class AggregatorGroup final : public AggregatorNode {
     std::array<const T*, K> v{};
     for (std::size_t j = 0; j < K; ++j) v[j] = static_cast<const T*>(values[j]);
     Cell* cells = reinterpret_cast<Cell*>(store.frame_column(state_column_));
+    // A dropped point (kNone, above every number) folds into the column's spare element instead
+    // of being skipped: a camera's invalid pixels follow no pattern, and a branch on them
+    // mispredicts.
+    const auto spare = static_cast<std::uint32_t>(store.active_capacity());
     for (std::size_t k = 0; k < count; ++k) {
-      const std::uint32_t id = ids[k];
-      if (id == BlockStore::kNone) continue;
-      Cell& cell = cells[id];
+      Cell& cell = cells[std::min(ids[k], spare)];
       if constexpr (requires { a_.share(cell.shared, weight); }) a_.share(cell.shared, weight);
       for (std::size_t j = 0; j < K; ++j) a_.accumulate(cell.s[j], v[j][k], weight);
     }

@@ -61,7 +61,7 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
     } else {
       frame_bytes = round_up(frame_bytes, kCacheLine) + kCacheLine;
       frame_offset[c] = frame_bytes;
-      frame_bytes += spec.element_bytes * active;
+      frame_bytes += spec.element_bytes * (active + 1);  // the spare element
     }
   }
   block_bytes_ = has_persistent_ ? round_up(offset, kCacheLine) + kCacheLine : 0;
@@ -78,7 +78,7 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   for (std::size_t c = 0; c < columns_.size(); ++c) {
     if (columns_[c].lifetime == Lifetime::frame) {
       frame_base_[c] = frame_arena_.get() + frame_offset[c];
-      fill(frame_base_[c], columns_[c], active);
+      fill(frame_base_[c], columns_[c], active + 1);
     } else {
       for (std::uint32_t b = 0; b < blocks; ++b) fill(block_column(b, c), columns_[c], kVoxels);
     }
@@ -105,9 +105,14 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   super_slot_of_block_.assign(blocks, kNone);
   live_ = std::make_unique<std::uint32_t[]>(blocks);
   live_pos_.assign(blocks, kNone);
-  active_mask_.assign(blocks, 0);
-  active_id_ = std::make_unique<std::uint32_t[]>(blocks * kVoxels);
-  active_slot_ = std::make_unique<std::uint32_t[]>(active);
+  // One block more than the pool: touch_all's scratch block for dropped points, all of its
+  // voxels active and numbered kNone, never listed as touched.
+  active_mask_.assign(blocks + 1, 0);
+  active_mask_[blocks] = ~Mask{0};
+  active_id_ = std::make_unique<std::uint32_t[]>((blocks + 1) * kVoxels);
+  std::fill_n(active_id_.get() + blocks * kVoxels, kVoxels, kNone);
+  // One spare entry, written by touch_all for voxels already numbered.
+  active_slot_ = std::make_unique<std::uint32_t[]>(active + 1);
   // One spare entry: touch_all writes the next entry unconditionally, then counts it only for
   // a block touched for the first time.
   touched_ = std::make_unique<std::uint32_t[]>(blocks + 1);
@@ -115,7 +120,8 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   reserved_bytes_ =
       blocks * (block_bytes_ + kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +
                 3 * sizeof(std::uint32_t) + 5 * sizeof(std::uint32_t)) +
-      frame_bytes + active * sizeof(std::uint32_t) + super_of_.size() * sizeof(std::uint32_t) +
+      kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +  // the scratch block
+      frame_bytes + (active + 1) * sizeof(std::uint32_t) + super_of_.size() * sizeof(std::uint32_t) +
       super_blocks_.size() * sizeof(std::uint32_t) + super_capacity * 2 * sizeof(std::uint32_t);
 }
 

@@ -13,6 +13,7 @@
 // frame reset O(touched blocks): clearing their masks.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cstddef>
@@ -84,7 +85,8 @@ class BlockStore {
   std::size_t active_capacity() const { return capacity_.active_voxels; }
   std::size_t block_bytes() const { return block_bytes_; }
 
-  /// A frame column: one element per active voxel, indexed by its number.
+  /// A frame column: one element per active voxel, indexed by its number, and a spare one at
+  /// active_capacity() (where loops without a branch per point put what dropped points write).
   std::byte* frame_column(std::size_t c) { return frame_base_[c]; }
   const std::byte* frame_column(std::size_t c) const { return frame_base_[c]; }
   /// A persistent column of one block: kVoxels elements, indexed by the local voxel index.
@@ -204,12 +206,16 @@ class BlockStore {
     std::uint32_t* ids = active_id_.get();
     std::uint32_t* slot_of_id = active_slot_.get();
     std::uint32_t* touched_blocks = touched_.get();
+    const std::uint32_t scratch_slot = slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0);
+    const std::size_t spare_id = capacity_.active_voxels;
     const auto step = [&](std::size_t k, std::size_t end) {
       // The id table is large and visited out of order: fetch a few voxels ahead (a prefetch
       // never faults, so the look-ahead needs no bounds check beyond the array's).
       if (k + kTouchAhead < end) __builtin_prefetch(ids + slots[k + kTouchAhead], 1);
-      const std::uint32_t slot = slots[k];
-      if (slot == kNone) return;
+      // A dropped point (kNone) goes to the scratch block: every voxel of it seen, each
+      // numbered kNone, so it changes nothing and comes out kNone, without a branch (a camera's
+      // invalid pixels follow no pattern).
+      const std::uint32_t slot = std::min(slots[k], scratch_slot);  // kNone is above it
       const std::uint32_t block = block_of(slot);
       const Mask bit = Mask{1} << local_of(slot);
       const Mask mask = masks[block];
@@ -221,7 +227,8 @@ class BlockStore {
       touched += mask == 0;
       masks[block] = mask | bit;
       ids[slot] = id;
-      slot_of_id[id] = slot;
+      // A seen voxel's entry holds its slot already: it writes the spare entry instead.
+      slot_of_id[seen ? spare_id : id] = slot;
       active += !seen;
       slots[k] = id;
     };

@@ -119,13 +119,6 @@ constexpr std::size_t kDenseRayBitsMaxN = 512;
 // points at a time (coarse, so the threads hand off a few times per frame only).
 constexpr std::size_t kWideEntries = 16 * Staging::kChunk;
 
-// Why a point the kernel left with a negative index was dropped.
-void count_drop(std::int32_t x, InsertCounts& counts) {
-  counts.non_finite += x == kNonFinite;
-  counts.not_placed += x == kNotPlaced;
-  counts.out_of_grid += x != kNonFinite && x != kNotPlaced;
-}
-
 // Block coordinates and local index of a voxel index.
 std::uint32_t local_index(std::int32_t x, std::int32_t y, std::int32_t z) {
   constexpr int e = BlockStore::kEdgeBits;
@@ -170,9 +163,17 @@ std::size_t find_slots(const BlockStore& store, Staging& st, std::size_t begin, 
     ids[k] = bad != 0 ? BlockStore::kNone : found;
   }
   if (any_dropped != 0) {
+    // Counted without a branch per point (invalid pixels follow no pattern): a point is dropped
+    // when any index is negative, for the reason x's drop code gives (out of grid otherwise).
+    std::uint32_t dropped = 0, non_finite = 0, not_placed = 0;
     for (std::size_t k = begin; k < end; ++k) {
-      if ((ix[k] | iy[k] | iz[k]) < 0) count_drop(ix[k], counts);
+      dropped += static_cast<std::uint32_t>((ix[k] | iy[k] | iz[k]) < 0);
+      non_finite += static_cast<std::uint32_t>(ix[k] == kNonFinite);
+      not_placed += static_cast<std::uint32_t>(ix[k] == kNotPlaced);
     }
+    counts.non_finite += non_finite;
+    counts.not_placed += not_placed;
+    counts.out_of_grid += dropped - non_finite - not_placed;
   }
   return missing;
 }
