@@ -108,6 +108,17 @@ def markdown(doc, chart_rel):
                    f"cycle, {w['peers']['octomap_insert_point_cloud']['median_us'] / w['two_threads_cycle_median_us']:.1f}× "
                    "faster than OctoMap's insertPointCloud."
                    if "two_threads_cycle_median_us" in w
+                   and "octomap_insert_point_cloud" in w.get("peers", {}) else "")
+                + (f" Rays that end after {w['early_stop_after_cleared']:.0f} voxels in a row "
+                   f"already cleared by this frame's earlier rays (`stop_after_cleared`): "
+                   f"{us(w['early_stop_cycle_median_us'])} per cycle, "
+                   f"{w['peers']['octomap_insert_point_cloud']['median_us'] / w['early_stop_cycle_median_us']:.1f}× "
+                   f"faster than OctoMap's insertPointCloud; they leave "
+                   f"{w['early_stop_unknown_voxels']:,.0f} of the exact rays' voxels unknown "
+                   f"({100.0 * w['early_stop_unknown_voxels'] / (w['occupied_voxels'] + w['free_voxels']):.3f} %) "
+                   f"and agree with OctoMap on {w['early_stop_agreement_pct']:.3f} % of the "
+                   f"{w['early_stop_agreement_voxels_both']:,.0f} voxels both classify."
+                   if "early_stop_cycle_median_us" in w and "early_stop_agreement_pct" in w
                    and "octomap_insert_point_cloud" in w.get("peers", {}) else "") + "\n")
     cells = [w for w in doc["workloads"] if w["workload"] == "cell-cycle"]
     if cells:

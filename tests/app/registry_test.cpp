@@ -59,7 +59,7 @@ TEST(ModuleRegistry, KnowsEachModulesParameters) {
   EXPECT_EQ(r.params(ModuleKind::inserter, "depth_image"),
             (std::vector<std::string>{"min_depth", "max_depth"}));
   EXPECT_EQ(r.params(ModuleKind::inserter, "occupancy_rays"),
-            (std::vector<std::string>{"max_range", "occupancy"}));
+            (std::vector<std::string>{"max_range", "occupancy", "stop_after_cleared"}));
   EXPECT_TRUE(r.params(ModuleKind::inserter, "no_such").empty());
 }
 
@@ -87,6 +87,19 @@ TEST(ModuleRegistry, AnUnknownParameterIsAnError) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("unknown key 'max_rnage'"), std::string::npos);
     EXPECT_EQ(e.key(), "max_rnage");
+  }
+}
+
+TEST(ModuleRegistry, AParameterOutOfItsRangeNamesTheKey) {
+  const YamlValue entry =
+      YamlValue::parse("{module: occupancy_rays, stop_after_cleared: -1}\n", "x.yaml");
+  Device d("cam", xyz_fields());
+  try {
+    ModuleRegistry::builtin().make_inserter(entry, d);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "stop_after_cleared") << e.what();
+    EXPECT_EQ(e.line(), 1u);
   }
 }
 

@@ -43,12 +43,14 @@ struct Rig {
   sc::Device sensor;
   sc::SensorCloud cloud;
   Rig(const Eigen::Isometry3d& pose, int n, double r, sc::Origin origin,
-      std::size_t active = 1 << 20, int threads = 1)
+      std::size_t active = 1 << 20, int threads = 1, int stop_after_cleared = 0)
       : sensor("depth", sc::xyz_fields(), pose),
         cloud(n, r, origin,
               sc::PipelineOptions{
                   .block_capacity = 65536, .active_capacity = active, .threads = threads}) {
-    sensor.register_inserter(sc::OccupancyRays{});
+    sc::OccupancyRays rays;
+    rays.stop_after_cleared = stop_after_cleared;
+    sensor.register_inserter(rays);
     cloud.add_devices(sensor)
         .complete_device_registration()
         .register_aggregator<sc::LogOddsOccupancy>({"occupancy"});
@@ -265,5 +267,61 @@ TEST_P(AgainstOctoMap, OccupiedAndFreeVoxelsAgreeOnTheBenchCloud) {
   EXPECT_LE(static_cast<double>(ours.size() - both), 0.005 * static_cast<double>(both));
 }
 INSTANTIATE_TEST_SUITE_P(Threads, AgainstOctoMap, testing::Values(1, 2));
+
+// Rays that end in space the frame's earlier rays cleared: a subset of the exact rays' voxels,
+// each with the exact value, nearly all of them; the same voxels every cycle and every run.
+class EndingInClearedSpace : public testing::TestWithParam<std::tuple<int, int>> {};
+
+TEST_P(EndingInClearedSpace, LeavesFewOfTheExactVoxelsUnknownAndNoneWrong) {
+  const auto [n, threads] = GetParam();
+  const sc::sim::BenchCloud bench = sc::sim::make_bench_cloud(6000, 3);
+  Cloud c;
+  c.x = bench.x;
+  c.y = bench.y;
+  c.z = bench.z;
+  const auto run = [&](int stop, int cycles) {
+    Rig rig(bench.T_world_sensor, n, 0.025, sc::Origin::center(), 1 << 21, threads, stop);
+    std::map<Key, float> first;
+    const auto keys = [](const std::map<Key, float>& m) {
+      std::set<Key> out;
+      for (const auto& kv : m) out.insert(kv.first);
+      return out;
+    };
+    for (int k = 0; k < cycles; ++k) {
+      rig.sensor.submit(c.frame());
+      rig.cloud.execute_pipeline();
+      const auto t = rig.touched();
+      if (k == 0) {
+        first = t;
+      } else {
+        EXPECT_EQ(keys(t), keys(first)) << "cycle " << k;  // log-odds add up over cycles
+      }
+    }
+    return first;
+  };
+  const auto exact = run(0, 1);
+  const auto within = [&](const std::map<Key, float>& part) {
+    std::size_t wrong = 0;
+    for (const auto& [key, value] : part) {
+      const auto it = exact.find(key);
+      wrong += it == exact.end() || it->second != value;
+    }
+    return wrong;
+  };
+  const auto early = run(16, 3);
+  EXPECT_EQ(run(16, 1), early);
+  const auto eager = run(1, 1);  // a ray ends at the first voxel cleared before it
+  EXPECT_EQ(within(early), 0u);
+  EXPECT_EQ(within(eager), 0u);
+  const double exact_size = static_cast<double>(exact.size());
+  std::printf("exact rays: %zu voxels; ending after 16 cleared: %zu; after 1: %zu\n",
+              exact.size(), early.size(), eager.size());
+  EXPECT_GE(static_cast<double>(early.size()), 0.995 * exact_size);
+  EXPECT_LT(static_cast<double>(eager.size()), 0.99 * exact_size);
+}
+// The grid-wide bit set on one and two threads, and the per-block bits of a large grid.
+INSTANTIATE_TEST_SUITE_P(GridWideAndPerBlock, EndingInClearedSpace,
+                         testing::Values(std::tuple{256, 1}, std::tuple{256, 2},
+                                         std::tuple{1024, 1}));
 
 }  // namespace

@@ -98,10 +98,13 @@ ModuleRegistry make_builtin() {
       e.entry.fail("range_max must be greater than range_min");
     d.register_inserter(inserter);
   });
-  r.add_inserter("occupancy_rays", {"max_range", "occupancy"}, [](const ModuleEntry& e, Device& d) {
+  r.add_inserter("occupancy_rays", {"max_range", "occupancy", "stop_after_cleared"},
+                 [](const ModuleEntry& e, Device& d) {
     OccupancyRays rays;
     rays.max_range_m = e.params.number("max_range", -1.0);
     rays.occupancy_field = e.params.text("occupancy", "occupancy");
+    rays.stop_after_cleared =
+        static_cast<int>(e.params.integer("stop_after_cleared", 0, 0, 1 << 20));
     d.register_inserter(rays);
   });
   r.add_inserter("thermal_projection", {"occlusion_margin"}, [](const ModuleEntry& e, Device& d) {

@@ -51,6 +51,8 @@ constexpr std::string_view kWorkloads[] = {
 
 constexpr double kResolution = 0.025;
 constexpr int kGridN = 256;
+// OccupancyRays::stop_after_cleared of the occupancy workload's second run.
+constexpr int kStopAfterCleared = 16;
 constexpr float kSkinDegC = 36.6f;
 
 using BenchClock = std::chrono::steady_clock;
@@ -529,10 +531,13 @@ class Bench {
   struct OccupancyApp {
     Device camera;
     std::unique_ptr<SensorCloud> cloud;
-    OccupancyApp(const Cloud& c, std::size_t blocks, std::size_t active, int threads, bool rays)
+    OccupancyApp(const Cloud& c, std::size_t blocks, std::size_t active, int threads, bool rays,
+                 int stop_after_cleared = 0)
         : camera("camera", xyz_fields(), c.T_world_sensor) {
       if (rays) {
-        camera.register_inserter(OccupancyRays{});
+        OccupancyRays inserter;
+        inserter.stop_after_cleared = stop_after_cleared;
+        camera.register_inserter(inserter);
       } else {
         camera.register_inserter(HitsInserter{});
       }
@@ -629,6 +634,34 @@ class Bench {
       r.numbers.push_back({"two_threads_cycle_p99_us", h.p99});
     }
 
+    // Rays that end in space this frame's earlier rays cleared (OccupancyRays::stop_after_cleared):
+    // their cycle, and what they leave unknown of the exact rays' free voxels (they classify no
+    // voxel otherwise: checked).
+    double early_us = 0.0;
+    progress_->task(fmt::format("occupancy ({}): SensorClouds rays ending in cleared space", which));
+    OccupancyApp early_app(c, needs.block_capacity(), with_margin(needs.voxels), o_.threads, true,
+                           kStopAfterCleared);
+    std::uint64_t eseq = 0;
+    early_app.camera.submit(c.frame(eseq++));
+    early_app.cloud->execute_pipeline();
+    const std::vector<ClassifiedVoxel> early = classify(early_app.cloud->pipeline());
+    {
+      const OccupancyAgreement e = compare_occupancy(early, ours);
+      if (e.only_ours != 0 || e.agree != e.both)
+        throw std::logic_error("occupancy: rays ending in cleared space classified a voxel the "
+                               "exact rays did not, or differently");
+      const CycleSamples s =
+          run_cycles(*early_app.cloud, early_app.camera, c, 5, n, *progress_, est / 3.0, eseq);
+      r.timed_allocations += s.allocations;
+      const Summary h = summarize(s.cycle);
+      early_us = h.median;
+      r.numbers.push_back({"early_stop_after_cleared", kStopAfterCleared});
+      r.numbers.push_back({"early_stop_cycle_median_us", h.median});
+      r.numbers.push_back({"early_stop_cycle_p99_us", h.p99});
+      r.numbers.push_back({"early_stop_voxels", static_cast<double>(early.size())});
+      r.numbers.push_back({"early_stop_unknown_voxels", static_cast<double>(e.only_theirs)});
+    }
+
     // The same points as hits only (no rays), the counterpart of OctoMap's updateNode.
     double hits_only_us = 0.0;
     progress_->task(fmt::format("occupancy ({}): SensorClouds hits only", which));
@@ -666,6 +699,7 @@ class Bench {
       const auto o_occupied = static_cast<double>(std::count_if(
           theirs.begin(), theirs.end(), [](const ClassifiedVoxel& v) { return v.occupied; }));
       const std::size_t o_total = theirs.size();
+      const OccupancyAgreement ea = compare_occupancy(early, theirs);
       const OccupancyAgreement a = compare_occupancy(ours, std::move(theirs));
       // Each run inserts the scan into an empty tree (cleared outside the timing), as our first
       // cycle on an empty model.
@@ -684,6 +718,13 @@ class Bench {
       r.numbers.push_back({"agreement_only_octomap", static_cast<double>(a.only_theirs)});
       targets.push_back({fmt::format("occupancy ({}): agreement with OctoMap", which), a.percent(),
                          ">=", 98.0, "%"});
+      r.numbers.push_back({"early_stop_agreement_pct", ea.percent()});
+      r.numbers.push_back({"early_stop_agreement_voxels_both", static_cast<double>(ea.both)});
+      r.numbers.push_back({"early_stop_only_octomap", static_cast<double>(ea.only_theirs)});
+      targets.push_back({fmt::format("occupancy ({}, rays ending after {} cleared voxels): "
+                                     "agreement with OctoMap",
+                                     which, kStopAfterCleared),
+                         ea.percent(), ">=", 98.0, "%"});
     }
     progress_->task(fmt::format("occupancy ({}): OctoMap updateNode per point", which));
     {
@@ -709,8 +750,15 @@ class Bench {
                                      which),
                          octomap_rays_us / two_threads_us, ">=", 50.0, "x"});
     }
+    if (early_us > 0.0) {
+      targets.push_back({fmt::format("occupancy ({}, rays ending after {} cleared voxels, {} "
+                                     "thread(s)): OctoMap insertPointCloud / our cycle",
+                                     which, kStopAfterCleared, o_.threads),
+                         octomap_rays_us / early_us, ">=", 50.0, "x"});
+    }
 #else
     (void)targets;
+    (void)early_us;
 #endif
     r.peak_rss_bytes = peak_rss_bytes();
     return r;

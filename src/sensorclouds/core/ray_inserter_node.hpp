@@ -4,7 +4,8 @@
 // Rays are walked from the measured point back towards the sensor, with the voxel traversal of
 // Amanatides & Woo (the one OctoMap's computeRayKeys uses), after clipping the segment to the
 // grid, so the occupied and free sets are OctoMap's. Rays of one sensor share most voxels near
-// it: a per-block bit set of the voxels already cleared this cycle stages each miss once.
+// it: a per-block bit set of the voxels already cleared this cycle stages each miss once. With
+// the module's stop_after_cleared, a ray ends after that many such voxels in a row.
 #pragma once
 
 #include <Eigen/Core>
@@ -26,6 +27,7 @@ concept RayInserterModule = HasContract<I> && requires(const I& i) {
   { i.hit } -> std::convertible_to<std::uint8_t>;
   { i.miss } -> std::convertible_to<std::uint8_t>;
   { i.max_range_m } -> std::convertible_to<double>;
+  { i.stop_after_cleared } -> std::convertible_to<int>;
 };
 
 template <RayInserterModule I>
@@ -70,6 +72,7 @@ class RayInserterNode final : public InserterNode {
       st.pass = 1;
     }
     Walk w{st, store, value, counts, n};
+    w.stop = stop_run();
     const bool dense = !st.dense_bits.empty();
     if (st.expand_phase == 0) {
       // Hits staged, misses collected in the grid-wide bit set (or staged per ray).
@@ -100,12 +103,12 @@ class RayInserterNode final : public InserterNode {
         st.expand_phase = 2;
         return w.m;
       }
-      // The traversals, in parallel: each thread marks the voxels it crosses in its own bit set.
+      // The traversals, in parallel, each marking the voxels it crosses in a bit set of its own.
       const std::size_t words = st.dense_bits.size() / st.dense_sets;
-      executor.parallel_for(end, 2048, [&](std::size_t b0, std::size_t b1) {
-        const int t = executor.thread_index();
+      const auto walk = [&](std::size_t set, std::size_t b0, std::size_t b1) {
         Walk tw{st, store, value, counts, n};
-        tw.dense = st.dense_bits.data() + static_cast<std::size_t>(t) * words;
+        tw.stop = stop_run();
+        tw.dense = st.dense_bits.data() + set * words;
         for (std::size_t k = b0; k < b1; ++k) {
           const Eigen::Vector3f pw =
               ctx.R_world_sensor * Eigen::Vector3f(xs[k], ys[k], zs[k]) + ctx.t_world_sensor;
@@ -115,7 +118,19 @@ class RayInserterNode final : public InserterNode {
           const std::int32_t key[3] = {floor_key(e.x()), floor_key(e.y()), floor_key(e.z())};
           tw.ray(e, o, key, inside(key, n), inserter_.miss);
         }
-      });
+      };
+      if (inserter_.stop_after_cleared > 0) {
+        // Rays that end in cleared space see the rays before them: in fixed parts, one per bit
+        // set, whichever thread runs a part, so that a frame always gives the same voxels.
+        const std::size_t parts = st.dense_sets;
+        executor.parallel_for(parts, 1, [&](std::size_t p0, std::size_t p1) {
+          for (std::size_t q = p0; q < p1; ++q) walk(q, end * q / parts, end * (q + 1) / parts);
+        });
+      } else {
+        executor.parallel_for(end, 2048, [&](std::size_t b0, std::size_t b1) {
+          walk(static_cast<std::size_t>(executor.thread_index()), b0, b1);
+        });
+      }
       st.expand_phase = 1;
       st.expand_word = 0;
     }
@@ -156,6 +171,12 @@ class RayInserterNode final : public InserterNode {
 
  private:
   static constexpr std::size_t kEntries = std::size_t{1} << 16;
+  static constexpr std::int32_t kNoStop = std::numeric_limits<std::int32_t>::max();
+
+  // Voxels in a row already cleared after which a ray ends (kNoStop: never).
+  std::int32_t stop_run() const {
+    return inserter_.stop_after_cleared > 0 ? inserter_.stop_after_cleared : kNoStop;
+  }
 
   static std::int32_t floor_key(double v) {
     // Clamped first so that far points cannot overflow the conversion.
@@ -177,6 +198,7 @@ class RayInserterNode final : public InserterNode {
     std::uint32_t block = BlockStore::kNone;
     std::uint64_t* bits = nullptr;   // per-block bits of this block (large grids only)
     std::uint64_t* dense = nullptr;  // the grid-wide bit set, when the grid is small
+    std::int32_t stop = kNoStop;     // a ray ends after this many voxels in a row already cleared
 
     void enter_block(std::int32_t x, std::int32_t y, std::int32_t z) {
       constexpr int e = BlockStore::kEdgeBits;
@@ -205,8 +227,9 @@ class RayInserterNode final : public InserterNode {
       bits = &st.block_bits[block];
     }
 
-    // Stages voxel (x, y, z): a hit always, a miss once per cycle.
-    [[gnu::always_inline]] inline void stage(std::int32_t x, std::int32_t y, std::int32_t z,
+    // Stages voxel (x, y, z): a hit always, a miss once per cycle. Whether the miss was cleared
+    // by an earlier ray of this cycle.
+    [[gnu::always_inline]] inline bool stage(std::int32_t x, std::int32_t y, std::int32_t z,
                                              std::uint8_t v, bool is_free) {
       constexpr int e = BlockStore::kEdgeBits;
       constexpr std::int32_t mask = BlockStore::kEdge - 1;
@@ -214,25 +237,27 @@ class RayInserterNode final : public InserterNode {
         enter_block(x, y, z);
         if (block == BlockStore::kNone) {
           ++counts.overflow;
-          return;
+          return false;
         }
       }
       const auto local =
           static_cast<std::uint32_t>((x & mask) | (y & mask) << e | (z & mask) << (2 * e));
       if (is_free) {
         const std::uint64_t bit = std::uint64_t{1} << local;
-        if ((*bits & bit) != 0) return;  // cleared by an earlier ray of this cycle
+        if ((*bits & bit) != 0) return true;  // cleared by an earlier ray of this cycle
         *bits |= bit;
       }
       const std::uint32_t id = store.touch(block, local);
       if (id == BlockStore::kNone) ++counts.overflow;
       st.ids[m] = id;
       value[m++] = v;
+      return false;
     }
 
     // The traversal over the grid-wide bit set, laid out by block: one 64-bit word per 4^3
     // block (bit = the voxel's local index), so a ray stays in one word for a few steps whatever
     // its direction, and the drain below finds each word's block once.
+    template <bool kStops>
     void walk_dense(std::int32_t x, std::int32_t y, std::int32_t z, double tx, double ty, double tz,
                     double dx, double dy, double dz, std::int32_t sx, std::int32_t sy,
                     std::int32_t sz, std::int64_t budget, bool skip_first) {
@@ -240,14 +265,23 @@ class RayInserterNode final : public InserterNode {
       constexpr std::int32_t mask = BlockStore::kEdge - 1;
       const auto nb = std::size_t{BlockStore::blocks_per_axis(n)};
       std::uint64_t* const bitset = dense;
+      std::int32_t run = 0;  // voxels in a row that earlier rays cleared
       const auto visit = [&] {
         const std::size_t word =
             (static_cast<std::size_t>(z >> e) * nb + static_cast<std::size_t>(y >> e)) * nb +
             static_cast<std::size_t>(x >> e);
-        bitset[word] |= std::uint64_t{1} << ((x & mask) | (y & mask) << e | (z & mask) << (2 * e));
+        const std::uint64_t bit = std::uint64_t{1}
+                                  << ((x & mask) | (y & mask) << e | (z & mask) << (2 * e));
+        if constexpr (kStops) {
+          const std::uint64_t before = bitset[word];
+          bitset[word] = before | bit;
+          run = (before & bit) != 0 ? run + 1 : 0;
+        } else {
+          bitset[word] |= bit;
+        }
       };
       if (!skip_first) visit();
-      for (; budget > 0; --budget) {
+      for (; budget > 0 && (!kStops || run < stop); --budget) {
         if (tx < ty) {
           if (tx < tz) {
             x += sx;
@@ -329,11 +363,16 @@ class RayInserterNode final : public InserterNode {
       const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
       const std::int32_t sx = step[0], sy = step[1], sz = step[2];
       if (dense != nullptr) {
-        walk_dense(x, y, z, tx, ty, tz, dx, dy, dz, sx, sy, sz, budget, skip_first);
+        if (stop != kNoStop) {
+          walk_dense<true>(x, y, z, tx, ty, tz, dx, dy, dz, sx, sy, sz, budget, skip_first);
+        } else {
+          walk_dense<false>(x, y, z, tx, ty, tz, dx, dy, dz, sx, sy, sz, budget, skip_first);
+        }
         return;
       }
-      if (!skip_first) stage(x, y, z, miss, true);
-      for (; budget > 0; --budget) {
+      std::int32_t run = 0;  // voxels in a row that earlier rays cleared
+      if (!skip_first) run = stage(x, y, z, miss, true) ? 1 : 0;
+      for (; budget > 0 && run < stop; --budget) {
         if (tx < ty) {
           if (tx < tz) {
             x += sx;
@@ -353,7 +392,7 @@ class RayInserterNode final : public InserterNode {
             static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
             static_cast<std::uint32_t>(z) >= static_cast<std::uint32_t>(n))
           return;
-        stage(x, y, z, miss, true);
+        run = stage(x, y, z, miss, true) ? run + 1 : 0;
       }
     }
   };

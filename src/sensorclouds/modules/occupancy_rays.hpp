@@ -24,6 +24,13 @@ struct OccupancyRays {
   double max_range_m = -1.0;
   std::uint8_t hit = 1;
   std::uint8_t miss = 0;
+  /// A ray ends once it has crossed this many voxels in a row that earlier rays of the same
+  /// frame cleared (0: every ray walks to the sensor, OctoMap's traversal exactly). Rays from
+  /// one sensor converge near it, so most of a ray's voxels are cleared already; the voxels a
+  /// ray would have cleared alone past that run are left unknown (about 4 in 10^4 at 16 on the
+  /// benchmark camera). The rays of a frame are split between the threads in fixed parts, each
+  /// part seeing only its own earlier rays, so the result depends on the thread count.
+  int stop_after_cleared = 0;
 
   Bindings bindings() const { return {{"occupancy", occupancy_field}}; }
 };
