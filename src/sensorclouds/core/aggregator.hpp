@@ -146,15 +146,19 @@ class AggregatorGroup final : public AggregatorNode {
     std::array<const T*, K> v{};
     for (std::size_t j = 0; j < K; ++j) v[j] = static_cast<const T*>(values[j]);
     Cell* cells = reinterpret_cast<Cell*>(store.frame_column(state_column_));
+    const auto fold = [&](std::size_t k, Cell& cell) {
+      if constexpr (requires { a_.share(cell.shared, weight); }) a_.share(cell.shared, weight);
+      for (std::size_t j = 0; j < K; ++j) a_.accumulate(cell.s[j], v[j][k], weight);
+    };
+    if (!BlockStore::any_none(ids, count)) {
+      for (std::size_t k = 0; k < count; ++k) fold(k, cells[ids[k]]);
+      return;
+    }
     // A dropped point (kNone, above every number) folds into the column's spare element instead
     // of being skipped: a camera's invalid pixels follow no pattern, and a branch on them
     // mispredicts.
     const auto spare = static_cast<std::uint32_t>(store.active_capacity());
-    for (std::size_t k = 0; k < count; ++k) {
-      Cell& cell = cells[std::min(ids[k], spare)];
-      if constexpr (requires { a_.share(cell.shared, weight); }) a_.share(cell.shared, weight);
-      for (std::size_t j = 0; j < K; ++j) a_.accumulate(cell.s[j], v[j][k], weight);
-    }
+    for (std::size_t k = 0; k < count; ++k) fold(k, cells[std::min(ids[k], spare)]);
   }
 
   void finalize(BlockStore& store, Executor& executor) const override {

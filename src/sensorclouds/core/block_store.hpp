@@ -200,45 +200,17 @@ class BlockStore {
   static constexpr std::size_t kTouchGroup = 1024;
   static constexpr std::size_t kTouchAhead = 16;
   void touch_all(std::uint32_t* slots, std::size_t n) {
-    // Counters in locals: stored through the tables' pointers they would be reloaded per voxel.
-    std::size_t active = active_count_, touched = touched_count_;
-    Mask* masks = active_mask_.data();
-    std::uint32_t* ids = active_id_.get();
-    std::uint32_t* slot_of_id = active_slot_.get();
-    std::uint32_t* touched_blocks = touched_.get();
-    const std::uint32_t scratch_slot = slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0);
-    const std::size_t spare_id = capacity_.active_voxels;
-    const auto step = [&](std::size_t k, std::size_t end) {
-      // The id table is large and visited out of order: fetch a few voxels ahead (a prefetch
-      // never faults, so the look-ahead needs no bounds check beyond the array's).
-      if (k + kTouchAhead < end) __builtin_prefetch(ids + slots[k + kTouchAhead], 1);
-      // A dropped point (kNone) goes to the scratch block: every voxel of it seen, each
-      // numbered kNone, so it changes nothing and comes out kNone, without a branch (a camera's
-      // invalid pixels follow no pattern).
-      const std::uint32_t slot = std::min(slots[k], scratch_slot);  // kNone is above it
-      const std::uint32_t block = block_of(slot);
-      const Mask bit = Mask{1} << local_of(slot);
-      const Mask mask = masks[block];
-      const bool seen = (mask & bit) != 0;
-      // Selected by a mask, not a branch: whether a voxel was seen follows no pattern.
-      const std::uint32_t keep = 0u - static_cast<std::uint32_t>(seen);
-      const std::uint32_t id = (ids[slot] & keep) | (static_cast<std::uint32_t>(active) & ~keep);
-      touched_blocks[touched] = block;
-      touched += mask == 0;
-      masks[block] = mask | bit;
-      ids[slot] = id;
-      // A seen voxel's entry holds its slot already: it writes the spare entry instead.
-      slot_of_id[seen ? spare_id : id] = slot;
-      active += !seen;
-      slots[k] = id;
-    };
-    const std::size_t h = (n + 1) / 2;
-    for (std::size_t k = 0; k < h; ++k) {
-      step(k, h);
-      if (h + k < n) step(h + k, n);
+    if (any_none(slots, n)) {
+      touch_run<true>(slots, n);
+    } else {
+      touch_run<false>(slots, n);
     }
-    active_count_ = active;
-    touched_count_ = touched;
+  }
+  /// Whether any of v[0, n) is kNone (the largest value: a maximum that vectorises).
+  static bool any_none(const std::uint32_t* v, std::size_t n) {
+    std::uint32_t top = 0;
+    for (std::size_t k = 0; k < n; ++k) top = std::max(top, v[k]);
+    return top == kNone;
   }
   bool is_active(std::uint32_t block, std::uint32_t local) const {
     return (active_mask_[block] >> local & 1u) != 0;
@@ -295,6 +267,51 @@ class BlockStore {
     return (((bz & m) << kSuperBits | (by & m)) << kSuperBits) | (bx & m);
   }
   std::uint32_t allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz);
+
+  // touch_all(); kDrops: some slots are kNone.
+  template <bool kDrops>
+  void touch_run(std::uint32_t* slots, std::size_t n) {
+    // Counters in locals: stored through the tables' pointers they would be reloaded per voxel.
+    std::size_t active = active_count_, touched = touched_count_;
+    Mask* masks = active_mask_.data();
+    std::uint32_t* ids = active_id_.get();
+    std::uint32_t* slot_of_id = active_slot_.get();
+    std::uint32_t* touched_blocks = touched_.get();
+    const std::uint32_t scratch_slot = slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0);
+    const std::size_t spare_id = capacity_.active_voxels;
+    const auto step = [&](std::size_t k, std::size_t end) {
+      // The id table is large and visited out of order: fetch a few voxels ahead (a prefetch
+      // never faults, so the look-ahead needs no bounds check beyond the array's).
+      if (k + kTouchAhead < end) __builtin_prefetch(ids + slots[k + kTouchAhead], 1);
+      // A dropped point (kNone) goes to the scratch block: every voxel of it seen, each
+      // numbered kNone, so it changes nothing and comes out kNone, without a branch (a camera's
+      // invalid pixels follow no pattern).
+      const std::uint32_t slot = kDrops ? std::min(slots[k], scratch_slot) : slots[k];
+      const std::uint32_t block = block_of(slot);
+      const Mask bit = Mask{1} << local_of(slot);
+      const Mask mask = masks[block];
+      const bool seen = (mask & bit) != 0;
+      // Selected by a mask, not a branch: whether a voxel was seen follows no pattern.
+      const std::uint32_t keep = 0u - static_cast<std::uint32_t>(seen);
+      const std::uint32_t id = (ids[slot] & keep) | (static_cast<std::uint32_t>(active) & ~keep);
+      touched_blocks[touched] = block;
+      touched += mask == 0;
+      masks[block] = mask | bit;
+      ids[slot] = id;
+      // A seen voxel's entry holds its slot already (a dropped point's would be out of range):
+      // with drops, it writes the spare entry instead.
+      slot_of_id[kDrops && seen ? spare_id : id] = slot;
+      active += !seen;
+      slots[k] = id;
+    };
+    const std::size_t h = (n + 1) / 2;
+    for (std::size_t k = 0; k < h; ++k) {
+      step(k, h);
+      if (h + k < n) step(h + k, n);
+    }
+    active_count_ = active;
+    touched_count_ = touched;
+  }
   void release(std::uint32_t block);
   void reclaim();
 
