@@ -19,6 +19,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "sensorclouds/core/frame.hpp"
@@ -124,8 +125,7 @@ class ProjectionNodeImpl final : public ProjectionNode {
     // Without an image this cycle every voxel's outputs keep their reset value.
     const auto clear_all = [&] {
       executor.parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
-        for_each_voxel(store, grid, begin, end,
-                       [](VoxelView<C>& v, std::size_t) { v.clear_frame_outputs(); });
+        clear_frame_outputs(store, begin, end);
       });
     };
     if (frame_ == nullptr) return clear_all();
@@ -252,8 +252,7 @@ class ProjectionNodeImpl final : public ProjectionNode {
       counts.sampled += count;
       counts.outside += outside;
       counts.occluded += end - begin - count - outside;
-      for_each_voxel(store, grid, begin, end,
-                     [](VoxelView<C>& v, std::size_t) { v.clear_frame_outputs(); });
+      clear_frame_outputs(store, begin, end);
       PixelInput<C> pixel_in = px;
       const auto width = static_cast<std::uint32_t>(w);
       for_each_listed(store, grid, shown, count, [&](VoxelView<C>& v, std::size_t id) {
@@ -325,6 +324,26 @@ class ProjectionNodeImpl final : public ProjectionNode {
       out[a] = reinterpret_cast<const float*>(store.frame_column(c));
     }
     return out;
+  }
+
+  /// What VoxelView::clear_frame_outputs() does for each of the active voxels [begin, end): its
+  /// frame outputs to no value (persistent ones keep theirs), a fill of each frame column.
+  void clear_frame_outputs(BlockStore& store, std::size_t begin, std::size_t end) const {
+    clear_columns(store, begin, end, std::make_index_sequence<C::size>{});
+  }
+  template <std::size_t... I>
+  void clear_columns(BlockStore& store, std::size_t begin, std::size_t end,
+                     std::index_sequence<I...>) const {
+    (clear_column<I>(store, begin, end), ...);
+  }
+  template <std::size_t I>
+  void clear_column(BlockStore& store, std::size_t begin, std::size_t end) const {
+    if constexpr (C::slots[I].role == Role::model_out) {
+      using T = typename C::template slot_type<I>;
+      const std::size_t c = slot_columns_[I];
+      if (store.is_frame(c))
+        std::fill_n(reinterpret_cast<T*>(store.frame_column(c)) + begin, end - begin, no_value<T>());
+    }
   }
 
   template <class F>
