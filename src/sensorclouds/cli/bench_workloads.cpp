@@ -638,14 +638,15 @@ class Bench {
     // their cycle, and what they leave unknown of the exact rays' free voxels (they classify no
     // voxel otherwise: checked).
     double early_us = 0.0;
+    std::vector<ClassifiedVoxel> early;
     progress_->task(fmt::format("occupancy ({}): SensorClouds rays ending in cleared space", which));
-    OccupancyApp early_app(c, needs.block_capacity(), with_margin(needs.voxels), o_.threads, true,
-                           kStopAfterCleared);
-    std::uint64_t eseq = 0;
-    early_app.camera.submit(c.frame(eseq++));
-    early_app.cloud->execute_pipeline();
-    const std::vector<ClassifiedVoxel> early = classify(early_app.cloud->pipeline());
     {
+      OccupancyApp early_app(c, needs.block_capacity(), with_margin(needs.voxels), o_.threads,
+                             true, kStopAfterCleared);
+      std::uint64_t eseq = 0;
+      early_app.camera.submit(c.frame(eseq++));
+      early_app.cloud->execute_pipeline();
+      early = classify(early_app.cloud->pipeline());
       const OccupancyAgreement e = compare_occupancy(early, ours);
       if (e.only_ours != 0 || e.agree != e.both)
         throw std::logic_error("occupancy: rays ending in cleared space classified a voxel the "
