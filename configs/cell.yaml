@@ -13,7 +13,7 @@ grid:
   resolution: 0.025
   origin: center
 options:
-  threads: 1
+  threads: 2              # the cycle, and one worker on the other core (the renderers share the cycle's)
   block_capacity: 32768
   active_capacity: 262144
   rate: 30

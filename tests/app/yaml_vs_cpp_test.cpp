@@ -29,7 +29,7 @@ TEST(YamlApplication, BuildsTheSamePipelineAsTheCppApi) {
       .intrinsics = *devices.thermal().intrinsics(), .occlusion_margin_m = 0.10f});
   SensorCloud cloud(
       256, 0.025, Origin::center(),
-      PipelineOptions{.block_capacity = 32768, .active_capacity = 262144, .threads = 1});
+      PipelineOptions{.block_capacity = 32768, .active_capacity = 262144, .threads = 2});
   cloud.add_devices(devices.rgbd(), devices.laser(), devices.thermal())
       .complete_device_registration()
       .register_aggregator<Mean>({"x", "y", "z"})

@@ -23,20 +23,25 @@ namespace {
 // Simulated sensors render their frames on the CPU. Rendered on another core, a 640x480 frame
 // reaches the cycle through that core's cache, which on a small machine costs more than the
 // insert itself; so the cycle thread and the rendering threads share one core, the renderers
-// at a lower priority (nice 10, per thread on Linux; lowering needs no privileges). Best
-// effort: where the system refuses, threads stay as they were.
+// at a lower priority (nice 10, per thread on Linux; lowering needs no privileges), and a
+// pipeline with several threads keeps its workers on the other cores. Best effort: where the
+// system refuses, threads stay as they were.
 class SharedCore {
  public:
-  // Pins the calling (cycle) thread to the core it runs on; restored by the destructor.
-  SharedCore() {
+  // Pins the calling (cycle) thread to the core it runs on, and keeps the pipeline's workers
+  // (with several threads) off it; restored by the destructor.
+  explicit SharedCore(Pipeline& pipeline) : pipeline_(pipeline) {
     const int cpu = ::sched_getcpu();
     if (cpu < 0 || ::sched_getaffinity(0, sizeof(saved_), &saved_) != 0) return;
     CPU_ZERO(&core_);
     CPU_SET(cpu, &core_);
     pinned_ = ::sched_setaffinity(0, sizeof(core_), &core_) == 0;
+    if (pinned_) pipeline_.keep_workers_off(cpu);
   }
   ~SharedCore() {
-    if (pinned_) (void)::sched_setaffinity(0, sizeof(saved_), &saved_);
+    if (!pinned_) return;
+    (void)::sched_setaffinity(0, sizeof(saved_), &saved_);
+    pipeline_.keep_workers_off(-1);
   }
   SharedCore(const SharedCore&) = delete;
   SharedCore& operator=(const SharedCore&) = delete;
@@ -48,6 +53,7 @@ class SharedCore {
   }
 
  private:
+  Pipeline& pipeline_;
   cpu_set_t saved_{};
   cpu_set_t core_{};
   bool pinned_ = false;
@@ -133,7 +139,7 @@ RunSummary run(Application& app, const RunOptions& options) {
   const auto start = SteadyClock::now();
   if (!options.stepped) {
     for (const AppDevice& d : app.devices()) {
-      if (d.source->computes_frames() && !shared_core) shared_core.emplace();
+      if (d.source->computes_frames() && !shared_core) shared_core.emplace(app.pipeline());
     }
     for (AppDevice& d : app.devices()) {
       producers.emplace_back([&, source = d.source.get(), device = d.device] {

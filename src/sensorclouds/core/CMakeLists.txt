@@ -3,6 +3,7 @@
 add_library(sc_core
   block_store.cpp
   device.cpp
+  executor.cpp
   frame_buffer.cpp
   grid.cpp
   pipeline.cpp

@@ -13,10 +13,22 @@ namespace sc {
 class Executor {
  public:
   /// threads == 1 runs everything on the calling thread; otherwise a oneTBB arena of that size.
-  explicit Executor(int threads = 1) : threads_(threads < 1 ? 1 : threads) {
-    if (threads_ > 1) arena_ = std::make_unique<tbb::task_arena>(threads_);
-  }
+  ///
+  /// The arena starts here, not at the first parallel call: the scheduler sizes itself, and
+  /// starts its workers, with the affinity the constructing thread has now (a caller that later
+  /// pins itself to one core would otherwise get workers pinned there too, or none at all).
+  explicit Executor(int threads = 1);
+  ~Executor();
+  Executor(const Executor&) = delete;
+  Executor& operator=(const Executor&) = delete;
+
   int threads() const { return threads_; }
+
+  /// Keeps the arena's worker threads off one CPU, from their next parallel call on, for a
+  /// caller that runs there beside threads it shares that CPU with (a negative cpu: on any of
+  /// the CPUs the executor started with). Linux only, and best effort: nothing happens where
+  /// no other CPU is allowed, or the system refuses.
+  void keep_workers_off(int cpu);
   /// The calling thread's number in [0, threads()) inside parallel_for.
   int thread_index() const {
     if (threads_ == 1) return 0;
@@ -41,8 +53,11 @@ class Executor {
   }
 
  private:
+  class WorkerPlacement;
+
   int threads_;
   std::unique_ptr<tbb::task_arena> arena_;
+  std::unique_ptr<WorkerPlacement> placement_;
 };
 
 }  // namespace sc

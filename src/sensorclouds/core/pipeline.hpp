@@ -83,6 +83,9 @@ class Pipeline {
   std::span<const InserterStats> inserter_stats() const { return inserter_stats_; }
   std::uint64_t cycles() const { return cycles_; }
   int threads() const { return executor_.threads(); }
+  /// Keeps the pipeline's worker threads off one CPU (see Executor::keep_workers_off): for a
+  /// caller that pins the cycle, and threads it shares a core with, to that CPU.
+  void keep_workers_off(int cpu) { executor_.keep_workers_off(cpu); }
 
   /// A field's value at a voxel: nullopt when the voxel's block is not allocated or the type
   /// does not match; the field's reset value when a frame field was not set this cycle.
