@@ -290,9 +290,10 @@ TEST(ThermalProjection, VisibleVoxelsGetTheirPixelsTemperatureAndHiddenOnesNone)
 // centre lies within half a voxel of the voxel's projection on both axes (and at least its own
 // pixel), tested pixel by pixel; the nearest depth of each pixel over all footprints; a voxel in
 // view is sampled unless it lies behind the nearest depth at its own pixel by more than the
-// margin. The voxels lie between 0.2 m (footprints up to 8 x 8 pixels) and 3 m (one pixel), and
-// behind the camera and beside the image; the camera sits at the origin, so its frame is the
-// world's and the projection's arithmetic is reproduced exactly.
+// margin. The voxels lie between 0.2 m (footprints up to 8 x 8 pixels) and 3 m (one pixel), many
+// at 0.5 - 1.2 m (two and three pixels), and behind the camera and beside the image; the camera
+// sits at the origin, so its frame is the world's and the projection's arithmetic is reproduced
+// exactly.
 class ThermalProjectionBruteForce : public ::testing::TestWithParam<int> {};
 
 TEST_P(ThermalProjectionBruteForce, EveryVoxelsTemperatureAndTheCountsMatch) {
@@ -313,6 +314,12 @@ TEST_P(ThermalProjectionBruteForce, EveryVoxelsTemperatureAndTheCountsMatch) {
     z.push_back(close(rng));
     x.push_back((across(rng) - 0.6f) * z.back());
     y.push_back((across(rng) - 0.45f) * z.back());
+  }
+  std::uniform_real_distribution<float> middle(0.5f, 1.2f), inside(-0.4f, 0.4f);
+  for (int i = 0; i < 600; ++i) {  // footprints two and three pixels wide, across the view
+    z.push_back(middle(rng));
+    x.push_back(inside(rng) * z.back());
+    y.push_back(0.75f * inside(rng) * z.back());
   }
   std::vector<float> temperature(K.pixel_count());
   for (float& t : temperature) t = warmth(rng);
@@ -344,7 +351,9 @@ TEST_P(ThermalProjectionBruteForce, EveryVoxelsTemperatureAndTheCountsMatch) {
   const auto fx = static_cast<float>(K.fx), fy = static_cast<float>(K.fy);
   const auto cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
   const float half_voxel = static_cast<float>(kResolution) * 0.5f * std::max(fx, fy);
-  std::size_t near_ones = 0;  // footprints wider than 3 pixels
+  // Footprints two, three and more than three pixels wide (the projection splats each kind
+  // its own way).
+  std::size_t two_wide = 0, three_wide = 0, near_ones = 0;
   p.for_each_active([&](sc::VoxelIndex v) {
     const float px = *p.value<float>("x", v), py = *p.value<float>("y", v);
     const float pz = *p.value<float>("z", v);
@@ -373,6 +382,8 @@ TEST_P(ThermalProjectionBruteForce, EveryVoxelsTemperatureAndTheCountsMatch) {
             }
           }
         }
+        two_wide += covered_columns == 2;
+        three_wide += covered_columns == 3;
         near_ones += covered_columns > 3;
       }
     }
@@ -394,6 +405,8 @@ TEST_P(ThermalProjectionBruteForce, EveryVoxelsTemperatureAndTheCountsMatch) {
   }
   EXPECT_EQ(wrong, 0u);
   // The scene exercises every case.
+  EXPECT_GT(two_wide, 100u);
+  EXPECT_GT(three_wide, 50u);
   EXPECT_GT(near_ones, 20u);
   EXPECT_GT(outside, 500u);
   EXPECT_GT(occluded, 500u);
