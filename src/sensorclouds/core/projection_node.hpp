@@ -109,7 +109,6 @@ class ProjectionNodeImpl final : public ProjectionNode {
     thread_counts_.assign(threads_, ProjectionCounts{});
     pixel_of_.resize(active_capacity);
     z_of_.resize(active_capacity);
-    shown_.resize(active_capacity);
   }
 
   void run(BlockStore& store, const Grid& grid, Executor& pipeline_executor) override {
@@ -243,37 +242,43 @@ class ProjectionNodeImpl final : public ProjectionNode {
     }
     // Pass 2: which voxels the camera sees (in view, and not behind the nearest depth at their
     // pixel by more than the margin), listed by a loop without branches, whose outcome follows
-    // no pattern; every voxel's frame outputs reset; then the kernel on the listed voxels.
+    // no pattern; every voxel's frame outputs reset; then the kernel on the listed voxels. A
+    // batch at a time, so that the list and the outputs the kernel writes stay in cache.
     const float margin = module_.occlusion_margin_m;
     std::fill(thread_counts_.begin(), thread_counts_.end(), ProjectionCounts{});
     executor.parallel_for(n, kGrain, [&](std::size_t begin, std::size_t end) {
       const std::uint32_t* const pixel = pixel_of_.data();
       const float* const z = z_of_.data();
       const float* const nearest = depth_.data();
-      std::uint32_t* const shown = shown_.data() + begin;  // this range's part of the list
       const float within = margin;
-      std::size_t count = 0, outside = 0;
-      for (std::size_t id = begin; id < end; ++id) {
-        const bool in_view = pixel[id] != kNoPixel;
-        const bool visible = in_view & !(z[id] > nearest[in_view ? pixel[id] : 0] + within);
-        shown[count] = static_cast<std::uint32_t>(id);
-        count += visible;
-        outside += !in_view;
-      }
-      ProjectionCounts& counts = thread_counts_[thread_slot()];
-      counts.sampled += count;
-      counts.outside += outside;
-      counts.occluded += end - begin - count - outside;
-      clear_frame_outputs(store, begin, end);
       PixelInput<C> pixel_in = px;
       const auto width = static_cast<std::uint32_t>(w);
-      for_each_listed(store, grid, shown, count, [&](VoxelView<C>& v, std::size_t id) {
-        pixel_in.index_ = pixel[id];
-        pixel_in.u_ = pixel[id] % width;
-        pixel_in.v_ = pixel[id] / width;
-        pixel_in.depth_ = z[id];
-        module_(v, pixel_in);
-      });
+      std::size_t sampled = 0, outside = 0;
+      alignas(64) std::uint32_t shown[kShownBatch];
+      for (std::size_t b0 = begin; b0 < end; b0 += kShownBatch) {
+        const std::size_t b1 = std::min(end, b0 + kShownBatch);
+        std::size_t count = 0;
+        for (std::size_t id = b0; id < b1; ++id) {
+          const bool in_view = pixel[id] != kNoPixel;
+          const bool visible = in_view & !(z[id] > nearest[in_view ? pixel[id] : 0] + within);
+          shown[count] = static_cast<std::uint32_t>(id);
+          count += visible;
+          outside += !in_view;
+        }
+        sampled += count;
+        clear_frame_outputs(store, b0, b1);
+        for_each_listed(store, grid, shown, count, [&](VoxelView<C>& v, std::size_t id) {
+          pixel_in.index_ = pixel[id];
+          pixel_in.u_ = pixel[id] % width;
+          pixel_in.v_ = pixel[id] / width;
+          pixel_in.depth_ = z[id];
+          module_(v, pixel_in);
+        });
+      }
+      ProjectionCounts& counts = thread_counts_[thread_slot()];
+      counts.sampled += sampled;
+      counts.outside += outside;
+      counts.occluded += end - begin - sampled - outside;
     });
     for (const ProjectionCounts& c : thread_counts_) {
       counts_.sampled += c.sampled;
@@ -291,8 +296,9 @@ class ProjectionNodeImpl final : public ProjectionNode {
   // Voxels per parallel range: coarse, so the two threads hand off rarely.
   static constexpr std::size_t kGrain = 16384;
 
-  // Voxels per batch of pass 1.
+  // Voxels per batch of pass 1, and of pass 2.
   static constexpr std::size_t kBatch = 256;
+  static constexpr std::size_t kShownBatch = 1024;
 
   /// The nearest depth z into the pixels [u0, u1] x [v0, v1] of a row-major depth buffer of
   /// width w, for a footprint of at most 2 x 2 pixels, without a branch: always two columns and
@@ -420,7 +426,6 @@ class ProjectionNodeImpl final : public ProjectionNode {
   std::vector<ProjectionCounts> thread_counts_;
   std::vector<std::uint32_t> pixel_of_;  // per active voxel: its pixel, or kNoPixel
   std::vector<float> z_of_;              // per active voxel: its depth along the optical axis
-  std::vector<std::uint32_t> shown_;     // per parallel range, from its start: its visible voxels
 };
 
 }  // namespace sc
