@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <mutex>
 #include <thread>
 
@@ -46,11 +47,12 @@ class Executor::WorkerPlacement final : public tbb::task_scheduler_observer {
 #if defined(__linux__)
     if (!is_worker) return;
     // Once per worker and change: joining is frequent, and a system call each time is not free.
-    thread_local const WorkerPlacement* seen_by = nullptr;
+    // (By number, not address: a later executor may be built where this one was.)
+    thread_local std::uint64_t seen_by = 0;
     thread_local unsigned seen_generation = 0;
     const std::lock_guard lock(mutex_);
-    if (seen_by == this && seen_generation == generation_) return;
-    seen_by = this;
+    if (seen_by == id_ && seen_generation == generation_) return;
+    seen_by = id_;
     seen_generation = generation_;
     (void)::sched_setaffinity(0, sizeof(placed_), &placed_);
 #else
@@ -59,6 +61,8 @@ class Executor::WorkerPlacement final : public tbb::task_scheduler_observer {
   }
 
  private:
+  static inline std::atomic<std::uint64_t> next_id_{1};
+  const std::uint64_t id_ = next_id_.fetch_add(1, std::memory_order_relaxed);
   std::mutex mutex_;
   unsigned generation_ = 0;
 #if defined(__linux__)

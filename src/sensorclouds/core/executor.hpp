@@ -24,10 +24,11 @@ class Executor {
 
   int threads() const { return threads_; }
 
-  /// Keeps the arena's worker threads off one CPU, from their next parallel call on, for a
-  /// caller that runs there beside threads it shares that CPU with (a negative cpu: on any of
-  /// the CPUs the executor started with). Linux only, and best effort: nothing happens where
-  /// no other CPU is allowed, or the system refuses.
+  /// Keeps the arena's worker threads off one CPU, for a caller that runs there beside threads
+  /// it shares that CPU with (a negative cpu: on any of the CPUs the executor started with).
+  /// Each worker is placed before this returns if it joins within 20 ms, else at its next
+  /// parallel call. Linux only, and best effort: nothing happens where no other CPU is
+  /// allowed, or the system refuses.
   void keep_workers_off(int cpu);
   /// The calling thread's number in [0, threads()) inside parallel_for.
   int thread_index() const {
