@@ -37,7 +37,7 @@ class Executor::WorkerPlacement final : public tbb::task_scheduler_observer {
     if (CPU_COUNT(&placed) == 0) return;  // no other CPU to run on
     const std::lock_guard lock(mutex_);
     placed_ = placed;
-    ++generation_;
+    stamp_ = next_stamp();
 #else
     (void)cpu;
 #endif
@@ -46,14 +46,13 @@ class Executor::WorkerPlacement final : public tbb::task_scheduler_observer {
   void on_scheduler_entry(bool is_worker) override {
 #if defined(__linux__)
     if (!is_worker) return;
-    // Once per worker and change: joining is frequent, and a system call each time is not free.
-    // (By number, not address: a later executor may be built where this one was.)
-    thread_local std::uint64_t seen_by = 0;
-    thread_local unsigned seen_generation = 0;
+    // Once per worker and placement: joining is frequent, and a system call each time is not
+    // free. Placements are numbered across executors (a later one may be built where this one
+    // was), so a worker's last number tells whether it has this one.
+    thread_local std::uint64_t seen = 0;
     const std::lock_guard lock(mutex_);
-    if (seen_by == id_ && seen_generation == generation_) return;
-    seen_by = id_;
-    seen_generation = generation_;
+    if (seen == stamp_) return;
+    seen = stamp_;
     (void)::sched_setaffinity(0, sizeof(placed_), &placed_);
 #else
     (void)is_worker;
@@ -61,10 +60,13 @@ class Executor::WorkerPlacement final : public tbb::task_scheduler_observer {
   }
 
  private:
-  static inline std::atomic<std::uint64_t> next_id_{1};
-  const std::uint64_t id_ = next_id_.fetch_add(1, std::memory_order_relaxed);
+  static std::uint64_t next_stamp() {
+    static std::atomic<std::uint64_t> last{0};
+    return last.fetch_add(1, std::memory_order_relaxed) + 1;
+  }
+
   std::mutex mutex_;
-  unsigned generation_ = 0;
+  std::uint64_t stamp_ = next_stamp();
 #if defined(__linux__)
   bool started_ = false;
   cpu_set_t allowed_{};
@@ -87,19 +89,15 @@ void Executor::keep_workers_off(int cpu) {
   // Each worker placed now, rather than at the first parallel call that finds it: until then a
   // worker may wait for work on that CPU, beside the caller. One task per thread, each waiting
   // (a bounded time) until all have started, so that the workers join.
-  std::atomic<int> started{0};
-  arena_->execute([&] {
-    tbb::parallel_for(
-        tbb::blocked_range<int>(0, threads_, 1),
-        [&](const tbb::blocked_range<int>&) {
-          started.fetch_add(1, std::memory_order_relaxed);
-          const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(20);
-          while (started.load(std::memory_order_relaxed) < threads_ &&
-                 std::chrono::steady_clock::now() < give_up) {
-            std::this_thread::yield();
-          }
-        },
-        tbb::simple_partitioner{});
+  const auto tasks = static_cast<std::size_t>(threads_);
+  std::atomic<std::size_t> started{0};
+  parallel_for(tasks, 1, [&](std::size_t, std::size_t) {
+    started.fetch_add(1, std::memory_order_relaxed);
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(20);
+    while (started.load(std::memory_order_relaxed) < tasks &&
+           std::chrono::steady_clock::now() < give_up) {
+      std::this_thread::yield();
+    }
   });
 }
 

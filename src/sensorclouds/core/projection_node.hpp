@@ -211,18 +211,15 @@ class ProjectionNodeImpl final : public ProjectionNode {
         // Consecutive voxels mostly land on the same pixels, and each minimum would wait on the
         // one before it through memory: the batch in four runs from its quarters, in turns (the
         // minimum does not depend on the order). Most voxels cover at most 2 x 2 pixels; which
-        // do not, and which are out of view, comes in stretches of the numbering (regions of
-        // the scene), so a branch predicts it.
+        // do not (voxels near the camera), and which are out of view, comes in stretches of the
+        // numbering (regions of the scene), so a branch predicts it.
         const std::size_t q = (m + 3) / 4;
         for (std::size_t i = 0; i < q; ++i) {
           for (std::size_t r = 0; r < 4; ++r) {
             const std::size_t j = i + r * q;
             if (j >= m || pixel_out[j] == kNoPixel) continue;
-            const std::int32_t du = bu1[j] - bu0[j], dv = bv1[j] - bv0[j];
-            if ((du <= 1) & (dv <= 1)) [[likely]] {
+            if ((bu1[j] - bu0[j] <= 1) & (bv1[j] - bv0[j] <= 1)) [[likely]] {
               splat_2x2(depth, wi, bu0[j], bu1[j], bv0[j], bv1[j], z_out[j]);
-            } else if ((du <= 2) & (dv <= 2)) {
-              splat_3x3(depth, wi, bu0[j], bu1[j], bv0[j], bv1[j], z_out[j]);
             } else {
               for (std::int32_t y = bv0[j]; y <= bv1[j]; ++y) {
                 float* row = depth + static_cast<std::ptrdiff_t>(y) * wi;
@@ -314,28 +311,6 @@ class ProjectionNodeImpl final : public ProjectionNode {
     r0[u1] = std::min(a01, z);
     r1[u0] = std::min(a10, z);
     r1[u1] = std::min(a11, z);
-  }
-
-  /// The same for a footprint of at most 3 x 3 pixels: three columns and three rows, the last
-  /// repeated where the footprint is narrower.
-  static void splat_3x3(float* depth, std::int32_t w, std::int32_t u0, std::int32_t u1,
-                        std::int32_t v0, std::int32_t v1, float z) {
-    const std::int32_t x0 = u0, x1 = std::min(u0 + 1, u1), x2 = u1;
-    float* const r0 = depth + static_cast<std::ptrdiff_t>(v0) * w;
-    float* const r1 = depth + static_cast<std::ptrdiff_t>(std::min(v0 + 1, v1)) * w;
-    float* const r2 = depth + static_cast<std::ptrdiff_t>(v1) * w;
-    const float a00 = r0[x0], a01 = r0[x1], a02 = r0[x2];
-    const float a10 = r1[x0], a11 = r1[x1], a12 = r1[x2];
-    const float a20 = r2[x0], a21 = r2[x1], a22 = r2[x2];
-    r0[x0] = std::min(a00, z);
-    r0[x1] = std::min(a01, z);
-    r0[x2] = std::min(a02, z);
-    r1[x0] = std::min(a10, z);
-    r1[x1] = std::min(a11, z);
-    r1[x2] = std::min(a12, z);
-    r2[x0] = std::min(a20, z);
-    r2[x1] = std::min(a21, z);
-    r2[x2] = std::min(a22, z);
   }
 
   /// The x, y, z columns when all three are frame fields (indexed by the active number), else
