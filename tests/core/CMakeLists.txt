@@ -22,3 +22,4 @@ sc_add_test(sc_aggregator_reference_test SOURCES aggregator_reference_test.cpp L
 sc_add_test(sc_model_memory_test SOURCES model_memory_test.cpp LIBS sc_core)
 sc_add_test(sc_frame_buffer_test SOURCES frame_buffer_test.cpp LIBS sc_core)
 sc_add_test(sc_executor_test SOURCES executor_test.cpp LIBS sc_core)
+sc_add_test(sc_ray_lanes_test SOURCES ray_lanes_test.cpp LIBS sc_core)

@@ -13,6 +13,7 @@
 #include "sensorclouds/core/executor.hpp"
 #include "sensorclouds/core/insert_counts.hpp"
 #include "sensorclouds/core/module.hpp"
+#include "sensorclouds/core/ray_lanes.hpp"
 
 namespace sc {
 
@@ -40,6 +41,7 @@ struct Staging {
   // instead of the per-block bits.
   std::vector<std::uint64_t> dense_bits;  // dense_sets bit sets, one per thread
   std::size_t dense_sets = 1;
+  std::vector<RayLanesScratch> ray_lanes;  // per bit set: rays walked eight at a time
   // Where a multi-pass expanding inserter stands: 0 walking points, 1 draining collected voxels,
   // 2 done for this frame.
   int expand_phase = 0;

@@ -611,6 +611,8 @@ Pipeline::Pipeline(const Grid& grid, std::vector<Device*> devices,
         const std::size_t nb = BlockStore::blocks_per_axis(grid_.n());
         st.staging->dense_bits.assign(st.staging->dense_sets * nb * nb * nb, 0);
         im.staging_bytes += st.staging->dense_bits.size() * sizeof(std::uint64_t);
+        st.staging->ray_lanes.resize(st.staging->dense_sets);
+        im.staging_bytes += st.staging->dense_sets * sizeof(RayLanesScratch);
       } else {
         st.staging->block_bits.assign(options.block_capacity, 0);
         st.staging->block_stamp.assign(options.block_capacity, 0);

@@ -18,6 +18,7 @@
 
 #include "sensorclouds/core/executor.hpp"
 #include "sensorclouds/core/inserter_node.hpp"
+#include "sensorclouds/core/ray_lanes.hpp"
 
 namespace sc {
 
@@ -89,7 +90,7 @@ class RayInserterNode final : public InserterNode {
           ++counts.not_placed;
           continue;
         }
-        const std::int32_t key[3] = {floor_key(e.x()), floor_key(e.y()), floor_key(e.z())};
+        const std::int32_t key[3] = {voxel_key(e.x()), voxel_key(e.y()), voxel_key(e.z())};
         const bool end_inside = inside(key, n);
         if (end_inside) {
           w.stage(key[0], key[1], key[2], inserter_.hit, false);
@@ -105,30 +106,47 @@ class RayInserterNode final : public InserterNode {
       }
       // The traversals, in parallel, each marking the voxels it crosses in a bit set of its own.
       const std::size_t words = st.dense_bits.size() / st.dense_sets;
-      const auto walk = [&](std::size_t set, std::size_t b0, std::size_t b1) {
-        Walk tw{st, store, value, counts, n};
-        tw.stop = stop_run();
-        tw.dense = st.dense_bits.data() + set * words;
-        for (std::size_t k = b0; k < b1; ++k) {
+      // The rays of points [k, b1) that reach the grid, in world voxel units.
+      const auto next_ray = [&](std::size_t& k, std::size_t b1, RaySetup& r) {
+        for (; k < b1; ++k) {
           const Eigen::Vector3f pw =
               ctx.R_world_sensor * Eigen::Vector3f(xs[k], ys[k], zs[k]) + ctx.t_world_sensor;
           if (!pw.allFinite()) continue;
           const Eigen::Vector3d e = (pw.cast<double>() - corner) * inv_r;
           if (max_range >= 0.0 && (e - o).norm() > max_range) continue;
-          const std::int32_t key[3] = {floor_key(e.x()), floor_key(e.y()), floor_key(e.z())};
-          tw.ray(e, o, key, inside(key, n), inserter_.miss);
+          const std::int32_t key[3] = {voxel_key(e.x()), voxel_key(e.y()), voxel_key(e.z())};
+          if (setup_ray(e, o, key, inside(key, n), n, r)) {
+            ++k;
+            return true;
+          }
         }
+        return false;
       };
       if (inserter_.stop_after_cleared > 0) {
         // Rays that end in cleared space see the rays before them: in fixed parts, one per bit
         // set, whichever thread runs a part, so that a frame always gives the same voxels.
         const std::size_t parts = st.dense_sets;
         executor.parallel_for(parts, 1, [&](std::size_t p0, std::size_t p1) {
-          for (std::size_t q = p0; q < p1; ++q) walk(q, end * q / parts, end * (q + 1) / parts);
+          for (std::size_t q = p0; q < p1; ++q) {
+            Walk tw{st, store, value, counts, n};
+            tw.stop = stop_run();
+            tw.dense = st.dense_bits.data() + q * words;
+            std::size_t k = end * q / parts;
+            RaySetup r;
+            while (next_ray(k, end * (q + 1) / parts, r)) tw.walk_dense(r);
+          }
         });
       } else {
+        // Every voxel of every ray: eight rays at a time (ray_lanes.hpp).
         executor.parallel_for(end, 2048, [&](std::size_t b0, std::size_t b1) {
-          walk(static_cast<std::size_t>(executor.thread_index()), b0, b1);
+          const auto set = static_cast<std::size_t>(executor.thread_index());
+          std::size_t k = b0;
+          auto fill = [&](RayBatch& batch) {
+            RaySetup r;
+            while (!batch.full() && next_ray(k, b1, r)) batch.add(r, n);
+            return batch.count;
+          };
+          walk_rays(st.ray_lanes[set], st.dense_bits.data() + set * words, n, fill);
         });
       }
       st.expand_phase = 1;
@@ -178,10 +196,6 @@ class RayInserterNode final : public InserterNode {
     return inserter_.stop_after_cleared > 0 ? inserter_.stop_after_cleared : kNoStop;
   }
 
-  static std::int32_t floor_key(double v) {
-    // Clamped first so that far points cannot overflow the conversion.
-    return static_cast<std::int32_t>(std::floor(std::clamp(v, -1e9, 1e9)));
-  }
   static bool inside(const std::int32_t* k, int n) {
     return k[0] >= 0 && k[1] >= 0 && k[2] >= 0 && k[0] < n && k[1] < n && k[2] < n;
   }
@@ -254,146 +268,70 @@ class RayInserterNode final : public InserterNode {
       return false;
     }
 
-    // The traversal over the grid-wide bit set, laid out by block: one 64-bit word per 4^3
-    // block (bit = the voxel's local index), so a ray stays in one word for a few steps whatever
-    // its direction, and the drain below finds each word's block once.
-    template <bool kStops>
-    void walk_dense(std::int32_t x, std::int32_t y, std::int32_t z, double tx, double ty, double tz,
-                    double dx, double dy, double dz, std::int32_t sx, std::int32_t sy,
-                    std::int32_t sz, std::int64_t budget, bool skip_first) {
+    // Walks ray r, calling cleared(x, y, z) on every voxel it crosses: whether an earlier ray
+    // of this cycle cleared that voxel. The ray ends after `stop` such voxels in a row.
+    template <class Cleared>
+    [[gnu::always_inline]] inline void walk(const RaySetup& r, Cleared&& cleared) const {
+      std::int32_t x = r.k[0], y = r.k[1], z = r.k[2];
+      double tx = r.t[0], ty = r.t[1], tz = r.t[2];
+      const double dx = r.d[0], dy = r.d[1], dz = r.d[2];
+      const std::int32_t sx = r.s[0], sy = r.s[1], sz = r.s[2];
+      std::int32_t run = 0;  // voxels in a row that earlier rays cleared
+      if (!r.skip_first) run = cleared(x, y, z) ? 1 : 0;
+      for (std::int64_t budget = r.budget; budget > 0 && run < stop; --budget) {
+        if (tx < ty) {
+          if (tx < tz) {
+            x += sx;
+            tx += dx;
+          } else {
+            z += sz;
+            tz += dz;
+          }
+        } else if (ty < tz) {
+          y += sy;
+          ty += dy;
+        } else {
+          z += sz;
+          tz += dz;
+        }
+        if (static_cast<std::uint32_t>(x) >= static_cast<std::uint32_t>(n) ||
+            static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
+            static_cast<std::uint32_t>(z) >= static_cast<std::uint32_t>(n))
+          return;
+        run = cleared(x, y, z) ? run + 1 : 0;
+      }
+    }
+
+    // A ray over the grid-wide bit set, laid out by block: one 64-bit word per 4^3 block (bit =
+    // the voxel's local index), so a ray stays in one word for a few steps whatever its
+    // direction, and the drain finds each word's block once. (Rays that walk to the sensor go
+    // through walk_rays(), eight at a time; this is for rays that end in cleared space.)
+    void walk_dense(const RaySetup& r) {
       constexpr int e = BlockStore::kEdgeBits;
       constexpr std::int32_t mask = BlockStore::kEdge - 1;
       const auto nb = std::size_t{BlockStore::blocks_per_axis(n)};
       std::uint64_t* const bitset = dense;
-      std::int32_t run = 0;  // voxels in a row that earlier rays cleared
-      const auto visit = [&] {
+      walk(r, [&](std::int32_t x, std::int32_t y, std::int32_t z) {
         const std::size_t word =
             (static_cast<std::size_t>(z >> e) * nb + static_cast<std::size_t>(y >> e)) * nb +
             static_cast<std::size_t>(x >> e);
         const std::uint64_t bit = std::uint64_t{1}
                                   << ((x & mask) | (y & mask) << e | (z & mask) << (2 * e));
-        if constexpr (kStops) {
-          const std::uint64_t before = bitset[word];
-          bitset[word] = before | bit;
-          run = (before & bit) != 0 ? run + 1 : 0;
-        } else {
-          bitset[word] |= bit;
-        }
-      };
-      if (!skip_first) visit();
-      for (; budget > 0 && (!kStops || run < stop); --budget) {
-        if (tx < ty) {
-          if (tx < tz) {
-            x += sx;
-            tx += dx;
-          } else {
-            z += sz;
-            tz += dz;
-          }
-        } else if (ty < tz) {
-          y += sy;
-          ty += dy;
-        } else {
-          z += sz;
-          tz += dz;
-        }
-        if (static_cast<std::uint32_t>(x) >= static_cast<std::uint32_t>(n) ||
-            static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
-            static_cast<std::uint32_t>(z) >= static_cast<std::uint32_t>(n))
-          return;
-        visit();
-      }
+        const std::uint64_t before = bitset[word];
+        bitset[word] = before | bit;
+        return (before & bit) != 0;
+      });
     }
 
-    // Walks from the measured point a back to the sensor at b (voxel units); the voxel of a is
-    // skipped when it holds the point (staged as a hit).
+    // Walks from the measured point a back to the sensor at b (voxel units), staging a miss
+    // per voxel (per-block bits); the voxel of a is skipped when it holds the point (a hit).
     void ray(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const std::int32_t* a_key,
              bool skip_first, std::uint8_t miss) {
-      const Eigen::Vector3d d = b - a;
-      // Clip the segment to the grid's box [0, n]^3.
-      double t0 = 0.0, t1 = 1.0;
-      for (int i = 0; i < 3; ++i) {
-        if (d[i] == 0.0) {
-          if (a[i] < 0.0 || a[i] > n) return;
-          continue;
-        }
-        double ta = (0.0 - a[i]) / d[i], tb = (n - a[i]) / d[i];
-        if (ta > tb) std::swap(ta, tb);
-        t0 = std::max(t0, ta);
-        t1 = std::min(t1, tb);
-      }
-      if (t0 > t1) return;
-      const double length = d.norm();
-      if (length == 0.0) return;
-      const auto clamp_key = [&](double v) { return std::clamp(floor_key(v), 0, n - 1); };
-      std::int32_t k[3];
-      if (t0 == 0.0) {
-        k[0] = a_key[0];
-        k[1] = a_key[1];
-        k[2] = a_key[2];
-      } else {
-        const Eigen::Vector3d s = a + t0 * d;  // where the segment enters the grid
-        k[0] = clamp_key(s.x());
-        k[1] = clamp_key(s.y());
-        k[2] = clamp_key(s.z());
-        skip_first = false;
-      }
-      const Eigen::Vector3d g = a + t1 * d;  // the sensor, or where the segment leaves the grid
-      constexpr double kInf = std::numeric_limits<double>::max();
-      std::int32_t step[3];
-      double t_max[3], t_delta[3];
-      for (int i = 0; i < 3; ++i) {
-        const double dir = d[i] / length;
-        step[i] = dir > 0.0 ? 1 : (dir < 0.0 ? -1 : 0);
-        if (step[i] != 0) {
-          const double border = k[i] + 0.5 + 0.5 * step[i];
-          t_max[i] = (border - a[i]) / dir;
-          t_delta[i] = 1.0 / std::abs(dir);
-        } else {
-          t_max[i] = kInf;
-          t_delta[i] = kInf;
-        }
-      }
-      // At most |goal - start| steps per axis, whatever the rounding.
-      std::int64_t budget = std::abs(std::int64_t{clamp_key(g.x())} - k[0]) +
-                            std::abs(std::int64_t{clamp_key(g.y())} - k[1]) +
-                            std::abs(std::int64_t{clamp_key(g.z())} - k[2]);
-      std::int32_t x = k[0], y = k[1], z = k[2];
-      double tx = t_max[0], ty = t_max[1], tz = t_max[2];
-      const double dx = t_delta[0], dy = t_delta[1], dz = t_delta[2];
-      const std::int32_t sx = step[0], sy = step[1], sz = step[2];
-      if (dense != nullptr) {
-        if (stop != kNoStop) {
-          walk_dense<true>(x, y, z, tx, ty, tz, dx, dy, dz, sx, sy, sz, budget, skip_first);
-        } else {
-          walk_dense<false>(x, y, z, tx, ty, tz, dx, dy, dz, sx, sy, sz, budget, skip_first);
-        }
-        return;
-      }
-      std::int32_t run = 0;  // voxels in a row that earlier rays cleared
-      if (!skip_first) run = stage(x, y, z, miss, true) ? 1 : 0;
-      for (; budget > 0 && run < stop; --budget) {
-        if (tx < ty) {
-          if (tx < tz) {
-            x += sx;
-            tx += dx;
-          } else {
-            z += sz;
-            tz += dz;
-          }
-        } else if (ty < tz) {
-          y += sy;
-          ty += dy;
-        } else {
-          z += sz;
-          tz += dz;
-        }
-        if (static_cast<std::uint32_t>(x) >= static_cast<std::uint32_t>(n) ||
-            static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
-            static_cast<std::uint32_t>(z) >= static_cast<std::uint32_t>(n))
-          return;
-        run = stage(x, y, z, miss, true) ? run + 1 : 0;
-      }
+      RaySetup r;
+      if (!setup_ray(a, b, a_key, skip_first, n, r)) return;
+      walk(r, [&](std::int32_t x, std::int32_t y, std::int32_t z) {
+        return stage(x, y, z, miss, true);
+      });
     }
   };
 
