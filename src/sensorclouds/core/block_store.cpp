@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cstring>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 #include <new>
 #include <stdexcept>
 
@@ -117,12 +120,13 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   // a block touched for the first time.
   touched_ = std::make_unique<std::uint32_t[]>(blocks + 1);
 
-  reserved_bytes_ =
-      blocks * (block_bytes_ + kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +
-                3 * sizeof(std::uint32_t) + 5 * sizeof(std::uint32_t)) +
-      kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +  // the scratch block
-      frame_bytes + (active + 1) * sizeof(std::uint32_t) + super_of_.size() * sizeof(std::uint32_t) +
-      super_blocks_.size() * sizeof(std::uint32_t) + super_capacity * 2 * sizeof(std::uint32_t);
+  reserved_bytes_ = blocks * (block_bytes_ + kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +
+                              3 * sizeof(std::uint32_t) + 5 * sizeof(std::uint32_t)) +
+                    kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +  // the scratch block
+                    frame_bytes + (active + 1) * sizeof(std::uint32_t) +
+                    super_of_.size() * sizeof(std::uint32_t) +
+                    super_blocks_.size() * sizeof(std::uint32_t) +
+                    super_capacity * 2 * sizeof(std::uint32_t);
 }
 
 void BlockStore::reclaim() {
@@ -169,6 +173,48 @@ void BlockStore::release(std::uint32_t block) {
   live_pos_[block] = kNone;
   super_slot_of_block_[block] = kNone;
   free_[free_count_++] = block;
+}
+
+std::size_t BlockStore::touch_word(std::uint32_t block, Mask bits, std::uint32_t* out) {
+#if defined(__AVX512F__)
+  const Mask before = active_mask_[block];
+  const Mask fresh = bits & ~before;
+  const auto entering = static_cast<std::size_t>(std::popcount(fresh));
+  if (entering > capacity_.active_voxels - active_count_) return touch_bits(block, bits, out);
+  std::uint32_t* ids = active_id_.get() + std::size_t{block} * kVoxels;
+  const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  auto next = static_cast<std::uint32_t>(active_count_);
+  for (int q = 0; q < kVoxels / 16; ++q) {
+    const auto all16 = static_cast<__mmask16>(bits >> (16 * q));
+    if (all16 == 0) continue;
+    const auto new16 = static_cast<__mmask16>(fresh >> (16 * q));
+    // The voxels entering get the next numbers in local order (expand: lane order), and their
+    // slots go to the end of the active set's slot list (compress: lane order).
+    __m512i id = _mm512_loadu_si512(ids + 16 * q);
+    if (new16 != 0) {
+      const auto k = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(new16)));
+      id = _mm512_mask_expand_epi32(id, new16, _mm512_add_epi32(_mm512_set1_epi32(next), lane));
+      _mm512_storeu_si512(ids + 16 * q, id);
+      const __m512i slot = _mm512_add_epi32(
+          _mm512_set1_epi32(static_cast<int>(slot_of(block, 16 * static_cast<std::uint32_t>(q)))),
+          lane);
+      _mm512_mask_storeu_epi32(active_slot_.get() + next, static_cast<__mmask16>((1u << k) - 1u),
+                               _mm512_maskz_compress_epi32(new16, slot));
+      next += k;
+    }
+    // Every voxel of the word, in local order: its number.
+    const auto k = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(all16)));
+    _mm512_mask_storeu_epi32(out, static_cast<__mmask16>((1u << k) - 1u),
+                             _mm512_maskz_compress_epi32(all16, id));
+    out += k;
+  }
+  active_count_ = next;
+  if (before == 0 && bits != 0) touched_[touched_count_++] = block;
+  active_mask_[block] = before | bits;
+  return 0;
+#else
+  return touch_bits(block, bits, out);
+#endif
 }
 
 void BlockStore::reset_frame() {

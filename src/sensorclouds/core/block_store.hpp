@@ -189,6 +189,10 @@ class BlockStore {
     active_mask_[block] = mask;
     return full;
   }
+  /// touch_bits() for a word that may hold most of a block's voxels (a ray traversal's): the
+  /// numbers are the same; where the CPU has AVX-512 and the active set has room, 16 voxels at
+  /// a time.
+  std::size_t touch_word(std::uint32_t block, Mask bits, std::uint32_t* out);
   /// touch() for one group of at most kTouchGroup voxels: slots[k] (or kNone) becomes the
   /// voxel's active number. The caller checked the active set has room for all of them.
   ///

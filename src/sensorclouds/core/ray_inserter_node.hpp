@@ -177,7 +177,7 @@ class RayInserterNode final : public InserterNode {
         continue;
       }
       const auto k = static_cast<std::size_t>(std::popcount(bits));
-      counts.overflow += store.touch_bits(block, bits, ids + m);
+      counts.overflow += store.touch_word(block, bits, ids + m);
       std::fill(value + m, value + m + k, inserter_.miss);
       m += k;
     }

@@ -45,88 +45,110 @@ void drain(RayLog& log, std::uint64_t* bits) {
 }
 
 #if SC_RAY_LANES
-// Eight rays, one per lane. Coordinates and steps in 64-bit lanes beside the doubles.
+// Eight rays, one per lane: coordinates and steps in 64-bit lanes beside the doubles. Named
+// members, not arrays, so that the walk keeps them in registers.
 struct Lanes {
-  __m512d t[3], d[3];
-  __m512i k[3], s[3], visits, word, bits;
-  __mmask8 live = 0;
+  __m512d tx, ty, tz, dx, dy, dz;
+  __m512i x, y, z, sx, sy, sz, visits, word, bits;
+  __mmask8 live;
 };
 
 // Moves the next rays of the batch into the lanes whose ray ended.
 [[gnu::always_inline]] inline void take_rays(Lanes& l, const RayBatch& batch, std::size_t& next) {
-  const auto free_lanes = static_cast<__mmask8>(~l.live);
-  const std::size_t k = std::min<std::size_t>(
-      batch.count - next,
-      static_cast<std::size_t>(std::popcount(static_cast<unsigned>(free_lanes))));
+  const auto free_lanes = static_cast<unsigned>(static_cast<__mmask8>(~l.live));
+  const std::size_t k = std::min<std::size_t>(batch.count - next,
+                                              static_cast<std::size_t>(std::popcount(free_lanes)));
   // The lowest k free lanes; each takes the next ray in turn (expand: lane order).
   const auto take = static_cast<__mmask8>(_pdep_u32((1u << k) - 1u, free_lanes));
-  for (int a = 0; a < 3; ++a) {
-    l.t[a] = _mm512_mask_expand_pd(l.t[a], take, _mm512_loadu_pd(batch.t[a] + next));
-    l.d[a] = _mm512_mask_expand_pd(l.d[a], take, _mm512_loadu_pd(batch.d[a] + next));
-    l.k[a] = _mm512_mask_expand_epi64(l.k[a], take, _mm512_loadu_si512(batch.k[a] + next));
-    l.s[a] = _mm512_mask_expand_epi64(l.s[a], take, _mm512_loadu_si512(batch.s[a] + next));
-  }
-  l.visits = _mm512_mask_expand_epi64(l.visits, take, _mm512_loadu_si512(batch.visits + next));
-  l.live |= take;
+  const auto pd = [&](__m512d v, const double* column) {
+    return _mm512_mask_expand_pd(v, take, _mm512_loadu_pd(column + next));
+  };
+  const auto pi = [&](__m512i v, const std::int64_t* column) {
+    return _mm512_mask_expand_epi64(v, take, _mm512_loadu_si512(column + next));
+  };
+  l.tx = pd(l.tx, batch.t[0]);
+  l.ty = pd(l.ty, batch.t[1]);
+  l.tz = pd(l.tz, batch.t[2]);
+  l.dx = pd(l.dx, batch.d[0]);
+  l.dy = pd(l.dy, batch.d[1]);
+  l.dz = pd(l.dz, batch.d[2]);
+  l.x = pi(l.x, batch.k[0]);
+  l.y = pi(l.y, batch.k[1]);
+  l.z = pi(l.z, batch.k[2]);
+  l.sx = pi(l.sx, batch.s[0]);
+  l.sy = pi(l.sy, batch.s[1]);
+  l.sz = pi(l.sz, batch.s[2]);
+  l.visits = pi(l.visits, batch.visits);
+  l.live = static_cast<__mmask8>(l.live | take);
   next += k;
 }
 
-// Marks each live lane's voxel, then steps every lane to its next voxel.
-[[gnu::always_inline]] inline void step(Lanes& l, RayLog& log, __m512i nb, __m512i n) {
-  const __m512i three = _mm512_set1_epi64(kEdgeMask);
+// Logs the (word, bits) of the lanes in `which`.
+[[gnu::always_inline]] inline std::size_t log_lanes(const Lanes& l, __mmask8 which, RayLog& log,
+                                                    std::size_t at) {
+  _mm512_storeu_si512(log.word + at, _mm512_maskz_compress_epi64(which, l.word));
+  _mm512_storeu_si512(log.bits + at, _mm512_maskz_compress_epi64(which, l.bits));
+  return at + static_cast<std::size_t>(std::popcount(static_cast<unsigned>(which)));
+}
+
+// Marks each live lane's voxel, then steps every lane to its next voxel. Returns the log's
+// new count.
+[[gnu::always_inline]] inline std::size_t step(Lanes& l, RayLog& log, std::size_t logged,
+                                               __m512i nb, __m512i n) {
+  const __m512i edge = _mm512_set1_epi64(kEdgeMask);
   const __m512i one = _mm512_set1_epi64(1);
   const __m512i zero = _mm512_setzero_si512();
   // Coordinates are below 2^15 here: 32-bit products are exact.
   const __m512i word = _mm512_add_epi64(
-      _mm512_mul_epu32(_mm512_add_epi64(_mm512_mul_epu32(_mm512_srli_epi64(l.k[2], kEdgeBits), nb),
-                                        _mm512_srli_epi64(l.k[1], kEdgeBits)),
+      _mm512_mul_epu32(_mm512_add_epi64(_mm512_mul_epu32(_mm512_srli_epi64(l.z, kEdgeBits), nb),
+                                        _mm512_srli_epi64(l.y, kEdgeBits)),
                        nb),
-      _mm512_srli_epi64(l.k[0], kEdgeBits));
+      _mm512_srli_epi64(l.x, kEdgeBits));
   const __m512i local = _mm512_or_si512(
-      _mm512_and_si512(l.k[0], three),
-      _mm512_or_si512(_mm512_slli_epi64(_mm512_and_si512(l.k[1], three), kEdgeBits),
-                      _mm512_slli_epi64(_mm512_and_si512(l.k[2], three), 2 * kEdgeBits)));
+      _mm512_and_si512(l.x, edge),
+      _mm512_or_si512(_mm512_slli_epi64(_mm512_and_si512(l.y, edge), kEdgeBits),
+                      _mm512_slli_epi64(_mm512_and_si512(l.z, edge), 2 * kEdgeBits)));
   const __m512i bit = _mm512_sllv_epi64(one, local);
   // Lanes entering another block log the bits of the one they leave.
-  const __mmask8 leaving = l.live & ~_mm512_cmpeq_epi64_mask(word, l.word);
-  _mm512_storeu_si512(log.word + log.count, _mm512_maskz_compress_epi64(leaving, l.word));
-  _mm512_storeu_si512(log.bits + log.count, _mm512_maskz_compress_epi64(leaving, l.bits));
-  log.count += static_cast<std::size_t>(std::popcount(static_cast<unsigned>(leaving)));
+  const __mmask8 leaving = _kandn_mask8(_mm512_cmpeq_epi64_mask(word, l.word), l.live);
+  logged = log_lanes(l, leaving, log, logged);
   l.word = _mm512_mask_mov_epi64(l.word, leaving, word);
   l.bits = _mm512_mask_mov_epi64(l.bits, leaving, zero);
   l.bits = _mm512_mask_or_epi64(l.bits, l.live, l.bits, bit);
   l.visits = _mm512_mask_sub_epi64(l.visits, l.live, l.visits, one);
-  l.live &= _mm512_cmpgt_epi64_mask(l.visits, zero);
+  l.live = _kand_mask8(l.live, _mm512_cmpgt_epi64_mask(l.visits, zero));
   // The axis whose border is nearest, as the scalar walk chooses it.
-  const __mmask8 x_lt_y = _mm512_cmp_pd_mask(l.t[0], l.t[1], _CMP_LT_OQ);
-  const __mmask8 x_lt_z = _mm512_cmp_pd_mask(l.t[0], l.t[2], _CMP_LT_OQ);
-  const __mmask8 y_lt_z = _mm512_cmp_pd_mask(l.t[1], l.t[2], _CMP_LT_OQ);
-  const __mmask8 on[3] = {static_cast<__mmask8>(x_lt_y & x_lt_z),
-                          static_cast<__mmask8>(~x_lt_y & y_lt_z),
-                          static_cast<__mmask8>(~((x_lt_y & x_lt_z) | (~x_lt_y & y_lt_z)))};
-  for (int a = 0; a < 3; ++a) {
-    l.k[a] = _mm512_mask_add_epi64(l.k[a], on[a], l.k[a], l.s[a]);
-    l.t[a] = _mm512_mask_add_pd(l.t[a], on[a], l.t[a], l.d[a]);
-  }
-  l.live = _kand_mask8(l.live, _kand_mask8(_mm512_cmplt_epu64_mask(l.k[0], n),
-                                           _kand_mask8(_mm512_cmplt_epu64_mask(l.k[1], n),
-                                                       _mm512_cmplt_epu64_mask(l.k[2], n))));
+  const __mmask8 x_lt_y = _mm512_cmp_pd_mask(l.tx, l.ty, _CMP_LT_OQ);
+  const __mmask8 x_lt_z = _mm512_cmp_pd_mask(l.tx, l.tz, _CMP_LT_OQ);
+  const __mmask8 y_lt_z = _mm512_cmp_pd_mask(l.ty, l.tz, _CMP_LT_OQ);
+  const __mmask8 on_x = _kand_mask8(x_lt_y, x_lt_z);
+  const __mmask8 on_y = _kandn_mask8(x_lt_y, y_lt_z);
+  const __mmask8 on_z = _knot_mask8(_kor_mask8(on_x, on_y));
+  l.x = _mm512_mask_add_epi64(l.x, on_x, l.x, l.sx);
+  l.tx = _mm512_mask_add_pd(l.tx, on_x, l.tx, l.dx);
+  l.y = _mm512_mask_add_epi64(l.y, on_y, l.y, l.sy);
+  l.ty = _mm512_mask_add_pd(l.ty, on_y, l.ty, l.dy);
+  l.z = _mm512_mask_add_epi64(l.z, on_z, l.z, l.sz);
+  l.tz = _mm512_mask_add_pd(l.tz, on_z, l.tz, l.dz);
+  l.live = _kand_mask8(l.live, _kand_mask8(_mm512_cmplt_epu64_mask(l.x, n),
+                                           _kand_mask8(_mm512_cmplt_epu64_mask(l.y, n),
+                                                       _mm512_cmplt_epu64_mask(l.z, n))));
+  return logged;
 }
 
 void walk_lanes(RayLanesScratch& scratch, std::uint64_t* bits, int n, FillRays fill,
                 void* context) {
   RayBatch& batch = scratch.batch;
   RayLog& log = scratch.log;
-  log.count = 0;
   const __m512i nb = _mm512_set1_epi64(((n + kEdgeMask) >> kEdgeBits));
   const __m512i nv = _mm512_set1_epi64(n);
   Lanes l;
-  for (int a = 0; a < 3; ++a) {
-    l.t[a] = l.d[a] = _mm512_setzero_pd();
-    l.k[a] = l.s[a] = _mm512_setzero_si512();
-  }
+  l.tx = l.ty = l.tz = l.dx = l.dy = l.dz = _mm512_setzero_pd();
+  l.x = l.y = l.z = l.sx = l.sy = l.sz = l.visits = _mm512_setzero_si512();
   // Word 0 with no bits: what a lane logs on its first voxel.
-  l.visits = l.word = l.bits = _mm512_setzero_si512();
+  l.word = l.bits = _mm512_setzero_si512();
+  l.live = 0;
+  log.count = 0;
   batch.count = 0;
   std::size_t next = 0;
   bool more = true;
@@ -144,14 +166,20 @@ void walk_lanes(RayLanesScratch& scratch, std::uint64_t* bits, int n, FillRays f
       continue;
     }
     if (log.count + 8 > RayLog::kEntries) drain(log, bits);
-    step(l, log, nb, nv);
+    // Steps without a call (which would put the lanes in memory): until a lane is free while
+    // rays wait, or the log could overflow.
+    const bool waiting = more || next < batch.count;
+    std::size_t logged = log.count;
+    const std::size_t last = RayLog::kEntries - 8;
+    do {
+      logged = step(l, log, logged, nb, nv);
+    } while (logged <= last && (waiting ? l.live == 0xff : l.live != 0));
+    log.count = logged;
   }
   // The blocks the lanes are still in.
-  const __mmask8 held = _mm512_cmpneq_epi64_mask(l.bits, _mm512_setzero_si512());
   if (log.count + 8 > RayLog::kEntries) drain(log, bits);
-  _mm512_storeu_si512(log.word + log.count, _mm512_maskz_compress_epi64(held, l.word));
-  _mm512_storeu_si512(log.bits + log.count, _mm512_maskz_compress_epi64(held, l.bits));
-  log.count += static_cast<std::size_t>(std::popcount(static_cast<unsigned>(held)));
+  log.count =
+      log_lanes(l, _mm512_cmpneq_epi64_mask(l.bits, _mm512_setzero_si512()), log, log.count);
   drain(log, bits);
 }
 #endif
