@@ -29,7 +29,9 @@ struct OccupancyRays {
   /// one sensor converge near it, so most of a ray's voxels are cleared already; the voxels a
   /// ray would have cleared alone past that run are left unknown (about 4 in 10^4 at 16 on the
   /// benchmark camera). The rays of a frame are split between the threads in fixed parts, each
-  /// part seeing only its own earlier rays, so the result depends on the thread count.
+  /// part seeing only its own earlier rays, so the result depends on the thread count. Rays
+  /// that see earlier ones walk one at a time: on grids of up to 512^3, where exact rays walk
+  /// eight at a time, 0 is the faster setting; on larger grids this one saves work.
   int stop_after_cleared = 0;
 
   Bindings bindings() const { return {{"occupancy", occupancy_field}}; }
