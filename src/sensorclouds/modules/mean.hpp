@@ -1,6 +1,7 @@
 // Mean of the values inserted into a voxel this cycle (f32, f64, vec3f).
 #pragma once
 
+#include <bit>
 #include <cstdint>
 #include <string_view>
 #include <type_traits>
@@ -28,18 +29,28 @@ struct Mean {
   void accumulate(State<T>& s, const T& v, float /*weight*/) const {
     s.sum = s.sum + v;
   }
-  // Without a branch (the unused quotient of an empty voxel is discarded), so the loop over the
-  // active set vectorises.
+  // Without a branch: the quotient is computed for an empty voxel too and discarded by a
+  // select on the bits (GCC does not vectorise `any ? q : out` here, it turns it into a
+  // conditional load), so the loop over the active set vectorises.
   template <class T>
   void finalize(const State<T>& s, const Shared& shared, T& out) const {
     const bool any = shared.count != 0;
     if constexpr (std::is_same_v<T, Vec3f>) {
       const float c = static_cast<float>(shared.count);
-      out = any ? Vec3f{s.sum.x / c, s.sum.y / c, s.sum.z / c} : out;
+      out = {pick(any, s.sum.x / c, out.x), pick(any, s.sum.y / c, out.y),
+             pick(any, s.sum.z / c, out.z)};
     } else {
-      out =
-          any ? s.sum / static_cast<T>(shared.count) : out;  // a division, as PCL's VoxelGrid does
+      // A division, as PCL's VoxelGrid does.
+      out = pick(any, s.sum / static_cast<T>(shared.count), out);
     }
+  }
+
+ private:
+  template <class F>
+  static F pick(bool take_a, F a, F b) {
+    using U = std::conditional_t<sizeof(F) == 8, std::uint64_t, std::uint32_t>;
+    const U m = U{0} - static_cast<U>(take_a);
+    return std::bit_cast<F>((std::bit_cast<U>(a) & m) | (std::bit_cast<U>(b) & ~m));
   }
 };
 
