@@ -4,8 +4,9 @@
 // Rays are walked from the measured point back towards the sensor, with the voxel traversal of
 // Amanatides & Woo (the one OctoMap's computeRayKeys uses), after clipping the segment to the
 // grid, so the occupied and free sets are OctoMap's. Rays of one sensor share most voxels near
-// it: a per-block bit set of the voxels already cleared this cycle stages each miss once. With
-// the module's stop_after_cleared, a ray ends after that many such voxels in a row.
+// it: a bit set of the voxels already cleared this cycle stages each miss once (grid-wide on
+// grids of up to 512^3, where the rays walk eight at a time, ray_lanes.hpp; per block on larger
+// ones). With the module's stop_after_cleared, a ray ends after that many such voxels in a row.
 #pragma once
 
 #include <Eigen/Core>
