@@ -28,6 +28,7 @@ bool outside(std::int64_t x, std::int64_t y, std::int64_t z, int n) {
          static_cast<std::uint64_t>(z) >= u;
 }
 
+#if SC_RAY_LANES
 // Ors the log into the bit set: four runs interleaved, so that entries of one block (which
 // neighbouring lanes log one after the other) do not chain every load on the store before it.
 void drain(RayLog& log, std::uint64_t* bits) {
@@ -44,7 +45,6 @@ void drain(RayLog& log, std::uint64_t* bits) {
   log.count = 0;
 }
 
-#if SC_RAY_LANES
 // Eight rays, one per lane: coordinates and steps in 64-bit lanes beside the doubles. Named
 // members, not arrays, so that the walk keeps them in registers.
 struct Lanes {
