@@ -11,6 +11,8 @@
 #include <random>
 #include <vector>
 
+#include "fixtures/segment_box.hpp"
+
 namespace {
 
 struct Frame {
@@ -68,31 +70,6 @@ std::size_t count(const std::vector<std::uint64_t>& bits) {
   return c;
 }
 
-// Does the segment a-b pass through the unit box at (x, y, z)? 1 yes, 0 no, -1 unsure (it only
-// grazes an edge or a corner, within the margin).
-int crosses(const Eigen::Vector3d& a, const Eigen::Vector3d& b, int x, int y, int z) {
-  const Eigen::Vector3d lo(x, y, z);
-  const auto hits = [&](double grow) {
-    double t0 = 0.0, t1 = 1.0;
-    for (int i = 0; i < 3; ++i) {
-      const double d = b[i] - a[i];
-      const double l = lo[i] - grow, h = lo[i] + 1.0 + grow;
-      if (std::abs(d) < 1e-15) {
-        if (a[i] < l || a[i] > h) return false;
-        continue;
-      }
-      double ta = (l - a[i]) / d, tb = (h - a[i]) / d;
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-      if (t0 > t1) return false;
-    }
-    return true;
-  };
-  if (hits(-1e-7)) return 1;
-  return hits(1e-7) ? -1 : 0;
-}
-
 TEST(RayLanes, EightAtATimeMarkTheVoxelsOneAtATimeDoes) {
   std::printf("walk_rays: %s\n",
               sc::walk_rays_uses_lanes() ? "eight rays at a time (AVX-512)" : "one ray at a time");
@@ -131,7 +108,7 @@ TEST(RayLanes, MarkExactlyTheVoxelsTheSegmentsCrossBeforeTheirEnd) {
         bool sure = false, unsure = false;
         for (const Eigen::Vector3d& p : f.points) {
           if (std::floor(p.x()) == x && std::floor(p.y()) == y && std::floor(p.z()) == z) continue;
-          const int c = crosses(p, f.sensor, x, y, z);
+          const int c = sc::test::segment_box(p, f.sensor, x, y, z, 1e-7);
           sure |= c == 1;
           unsure |= c < 0;
         }

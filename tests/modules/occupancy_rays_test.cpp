@@ -12,6 +12,7 @@
 #include <tuple>
 #include <vector>
 
+#include "fixtures/segment_box.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
 #include "sensorclouds/modules/log_odds.hpp"
 #include "sensorclouds/sim/bench_scene.hpp"
@@ -143,33 +144,6 @@ TEST(OccupancyRays, PointsOutsideTheGridStillClearTheVoxelsInsideAndAreCounted) 
   EXPECT_EQ(n.inserted, 0u);
 }
 
-// Does the open segment a-b pass through the unit box at k (voxel units)? Slab test, with a
-// margin: segments that only graze an edge or a corner are "unsure" and skipped by the caller.
-int segment_box(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Key& k, double margin) {
-  const Eigen::Vector3d lo(std::get<0>(k), std::get<1>(k), std::get<2>(k));
-  const auto hits = [&](double grow) {
-    double t0 = 0.0, t1 = 1.0;
-    for (int i = 0; i < 3; ++i) {
-      const double d = b[i] - a[i];
-      const double l = lo[i] - grow, h = lo[i] + 1.0 + grow;
-      if (std::abs(d) < 1e-15) {
-        if (a[i] < l || a[i] > h) return false;
-        continue;
-      }
-      double ta = (l - a[i]) / d, tb = (h - a[i]) / d;
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta);
-      t1 = std::min(t1, tb);
-      if (t0 > t1) return false;
-    }
-    return true;
-  };
-  const bool outer = hits(margin), inner = hits(-margin);
-  if (inner) return 1;
-  if (!outer) return 0;
-  return -1;  // unsure
-}
-
 // Grids up to 512^3 collect misses in a grid-wide bit set (one per thread), larger ones per
 // block: both must give the same voxels.
 class FreeVoxels : public testing::TestWithParam<std::tuple<int, int>> {};
@@ -199,7 +173,7 @@ TEST_P(FreeVoxels, AreExactlyThoseTheSegmentCrosses) {
         for (int z = 0; z < 20; ++z) {
           const Key k{x, y, z};
           if (k == end) continue;
-          const int crossed = segment_box(o, pe, k, 1e-7);
+          const int crossed = sc::test::segment_box(o, pe, x, y, z, 1e-7);
           if (crossed < 0) continue;
           EXPECT_EQ(t.count(k) == 1, crossed == 1)
               << "trial " << trial << " voxel " << x << "," << y << "," << z;
@@ -314,8 +288,8 @@ TEST_P(EndingInClearedSpace, LeavesFewOfTheExactVoxelsUnknownAndNoneWrong) {
   EXPECT_EQ(within(early), 0u);
   EXPECT_EQ(within(eager), 0u);
   const double exact_size = static_cast<double>(exact.size());
-  std::printf("exact rays: %zu voxels; ending after 16 cleared: %zu; after 1: %zu\n",
-              exact.size(), early.size(), eager.size());
+  std::printf("exact rays: %zu voxels; ending after 16 cleared: %zu; after 1: %zu\n", exact.size(),
+              early.size(), eager.size());
   EXPECT_GE(static_cast<double>(early.size()), 0.995 * exact_size);
   EXPECT_LT(static_cast<double>(eager.size()), 0.99 * exact_size);
 }
