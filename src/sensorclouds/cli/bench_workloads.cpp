@@ -637,7 +637,6 @@ class Bench {
     // Rays that end in space this frame's earlier rays cleared (OccupancyRays::stop_after_cleared):
     // their cycle, and what they leave unknown of the exact rays' free voxels (they classify no
     // voxel otherwise: checked).
-    double early_us = 0.0;
     std::vector<ClassifiedVoxel> early;
     progress_->task(fmt::format("occupancy ({}): SensorClouds rays ending in cleared space", which));
     {
@@ -652,10 +651,9 @@ class Bench {
         throw std::logic_error("occupancy: rays ending in cleared space classified a voxel the "
                                "exact rays did not, or differently");
       const CycleSamples s =
-          run_cycles(*early_app.cloud, early_app.camera, c, 5, n, *progress_, est / 3.0, eseq);
+          run_cycles(*early_app.cloud, early_app.camera, c, 5, n, *progress_, est * 2.0, eseq);
       r.timed_allocations += s.allocations;
       const Summary h = summarize(s.cycle);
-      early_us = h.median;
       r.numbers.push_back({"early_stop_after_cleared", kStopAfterCleared});
       r.numbers.push_back({"early_stop_cycle_median_us", h.median});
       r.numbers.push_back({"early_stop_cycle_p99_us", h.p99});
@@ -751,12 +749,10 @@ class Bench {
                                      which),
                          octomap_rays_us / two_threads_us, ">=", 50.0, "x"});
     }
-    // Rays ending in cleared space are reported beside the exact rays, not held to the target:
-    // on this grid the exact rays walk eight at a time and are the faster of the two.
-    (void)early_us;
+    // Rays ending in cleared space are reported beside the exact rays (early_stop_*), not held
+    // to the target: on this grid the exact rays walk eight at a time and are the faster.
 #else
     (void)targets;
-    (void)early_us;
 #endif
     r.peak_rss_bytes = peak_rss_bytes();
     return r;

@@ -280,21 +280,7 @@ class RayInserterNode final : public InserterNode {
       std::int32_t run = 0;  // voxels in a row that earlier rays cleared
       if (!r.skip_first) run = cleared(x, y, z) ? 1 : 0;
       for (std::int64_t budget = r.budget; budget > 0 && run < stop; --budget) {
-        if (tx < ty) {
-          if (tx < tz) {
-            x += sx;
-            tx += dx;
-          } else {
-            z += sz;
-            tz += dz;
-          }
-        } else if (ty < tz) {
-          y += sy;
-          ty += dy;
-        } else {
-          z += sz;
-          tz += dz;
-        }
+        step_ray(x, y, z, tx, ty, tz, sx, sy, sz, dx, dy, dz);
         if (static_cast<std::uint32_t>(x) >= static_cast<std::uint32_t>(n) ||
             static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
             static_cast<std::uint32_t>(z) >= static_cast<std::uint32_t>(n))

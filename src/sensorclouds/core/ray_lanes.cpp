@@ -193,21 +193,7 @@ void RayBatch::add(const RaySetup& r, int n) {
   if (r.skip_first) {
     // One step of the walk, so that every lane marks the voxel it starts in.
     if (budget == 0) return;
-    if (tx < ty) {
-      if (tx < tz) {
-        x += r.s[0];
-        tx += r.d[0];
-      } else {
-        z += r.s[2];
-        tz += r.d[2];
-      }
-    } else if (ty < tz) {
-      y += r.s[1];
-      ty += r.d[1];
-    } else {
-      z += r.s[2];
-      tz += r.d[2];
-    }
+    step_ray(x, y, z, tx, ty, tz, r.s[0], r.s[1], r.s[2], r.d[0], r.d[1], r.d[2]);
     if (outside(x, y, z, n)) return;
     --budget;
   }
@@ -238,21 +224,8 @@ void walk_rays_scalar(RayLanesScratch& scratch, std::uint64_t* bits, int n, Fill
       for (std::int64_t v = batch.visits[i];;) {
         bits[word_of(x, y, z, nb)] |= bit_of(x, y, z);
         if (--v == 0) break;
-        if (tx < ty) {
-          if (tx < tz) {
-            x += batch.s[0][i];
-            tx += batch.d[0][i];
-          } else {
-            z += batch.s[2][i];
-            tz += batch.d[2][i];
-          }
-        } else if (ty < tz) {
-          y += batch.s[1][i];
-          ty += batch.d[1][i];
-        } else {
-          z += batch.s[2][i];
-          tz += batch.d[2][i];
-        }
+        step_ray(x, y, z, tx, ty, tz, batch.s[0][i], batch.s[1][i], batch.s[2][i], batch.d[0][i],
+                 batch.d[1][i], batch.d[2][i]);
         if (outside(x, y, z, n)) break;
       }
     }

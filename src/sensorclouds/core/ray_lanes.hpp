@@ -83,6 +83,29 @@ inline bool setup_ray(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const 
   return true;
 }
 
+/// One step of the walk, to the neighbouring voxel across the nearest border: x where its
+/// border is nearer than both others, else y where nearer than z, else z. t: each axis's next
+/// border, d: the parameter between two borders, s: the step per axis.
+template <class K, class S>
+[[gnu::always_inline]] inline void step_ray(K& x, K& y, K& z, double& tx, double& ty, double& tz,
+                                            S sx, S sy, S sz, double dx, double dy, double dz) {
+  if (tx < ty) {
+    if (tx < tz) {
+      x += sx;
+      tx += dx;
+    } else {
+      z += sz;
+      tz += dz;
+    }
+  } else if (ty < tz) {
+    y += sy;
+    ty += dy;
+  } else {
+    z += sz;
+    tz += dz;
+  }
+}
+
 /// Rays for walk_rays(), as columns (one lane's worth of padding at the end).
 struct RayBatch {
   static constexpr std::size_t kRays = 512;
