@@ -7,6 +7,7 @@ add_library(sc_core
   frame_buffer.cpp
   grid.cpp
   pipeline.cpp
+  projection_visibility.cpp
   ray_lanes.cpp
   sensor_cloud.cpp
   stage_timer.cpp)

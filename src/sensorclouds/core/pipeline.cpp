@@ -187,13 +187,23 @@ void allocate_and_touch(BlockStore& store, Staging& st, std::size_t count, std::
   if (missing > 0) {
     const bool redo = store.needs_room(missing);
     if (redo) store.make_room(missing);
+    // Consecutive points mostly fall into one block (a new surface's first frame misses every
+    // block): the last block found is kept (nothing is released while this loop allocates).
+    std::uint32_t last_bx = BlockStore::kNone, last_by = 0, last_bz = 0;
+    std::uint32_t last = BlockStore::kNone;
     for (std::size_t k = 0; k < count; ++k) {
       const std::uint32_t slot = st.ids[k];
       if (slot == BlockStore::kNone || (!redo && slot != kMissing)) continue;
       const std::int32_t x = st.ix[k], y = st.iy[k], z = st.iz[k];
-      const std::uint32_t b = store.find_or_allocate(static_cast<std::uint32_t>(x >> e),
-                                                     static_cast<std::uint32_t>(y >> e),
-                                                     static_cast<std::uint32_t>(z >> e));
+      const auto bx = static_cast<std::uint32_t>(x >> e), by = static_cast<std::uint32_t>(y >> e),
+                 bz = static_cast<std::uint32_t>(z >> e);
+      if (bx != last_bx || by != last_by || bz != last_bz || last == BlockStore::kNone) {
+        last = store.find_or_allocate(bx, by, bz);
+        last_bx = bx;
+        last_by = by;
+        last_bz = bz;
+      }
+      const std::uint32_t b = last;
       counts.overflow += b == BlockStore::kNone;
       st.ids[k] =
           b == BlockStore::kNone ? BlockStore::kNone : BlockStore::slot_of(b, local_index(x, y, z));

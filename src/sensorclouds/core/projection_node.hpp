@@ -26,6 +26,7 @@
 #include "sensorclouds/core/grid.hpp"
 #include "sensorclouds/core/intrinsics.hpp"
 #include "sensorclouds/core/processor_node.hpp"
+#include "sensorclouds/core/projection_visibility.hpp"
 
 namespace sc {
 
@@ -254,14 +255,8 @@ class ProjectionNodeImpl final : public ProjectionNode {
       alignas(64) std::uint32_t shown[kShownBatch];
       for (std::size_t b0 = begin; b0 < end; b0 += kShownBatch) {
         const std::size_t b1 = std::min(end, b0 + kShownBatch);
-        std::size_t count = 0;
-        for (std::size_t id = b0; id < b1; ++id) {
-          const bool in_view = pixel[id] != kNoPixel;
-          const bool visible = in_view & !(z[id] > nearest[in_view ? pixel[id] : 0] + within);
-          shown[count] = static_cast<std::uint32_t>(id);
-          count += visible;
-          outside += !in_view;
-        }
+        const std::size_t count =
+            list_visible(pixel, z, nearest, within, b0, b1, shown, outside);
         sampled += count;
         clear_frame_outputs(store, b0, b1);
         for_each_listed(store, grid, shown, count, [&](VoxelView<C>& v, std::size_t id) {
@@ -289,7 +284,6 @@ class ProjectionNodeImpl final : public ProjectionNode {
   }
 
  private:
-  static constexpr std::uint32_t kNoPixel = 0xffffffffu;
   // Voxels per parallel range: coarse, so the two threads hand off rarely.
   static constexpr std::size_t kGrain = 16384;
 
