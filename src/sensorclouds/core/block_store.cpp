@@ -217,6 +217,125 @@ std::size_t BlockStore::touch_word(std::uint32_t block, Mask bits, std::uint32_t
 #endif
 }
 
+std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool drops) {
+#if defined(__AVX512F__) && defined(__AVX512CD__)
+  // Sixteen entries in touch_run's order (entry k, entry h + k, entry k + 1, ...), each step a
+  // voxel's number as the entries one at a time would give it:
+  //  - a voxel already active before the group (its block's mask, gathered) keeps its number;
+  //  - the first entry of a voxel new to the active set takes the next number, in lane order;
+  //  - a later entry of that voxel in the group takes the first one's number (conflict
+  //    detection finds it);
+  //  - a block is listed as touched at the first entry of the group that falls into it, if its
+  //    mask was empty.
+  // Only the new voxels change the tables: their blocks' masks and their id-table entries are
+  // written one by one (few per group, and several may share a block), their slots appended to
+  // the slot list.
+  const std::size_t h = (n + 1) / 2;
+  const std::size_t k_end = (n - h) / 8 * 8;
+  if (k_end == 0) return 0;
+  Mask* const masks = active_mask_.data();
+  std::uint32_t* const ids = active_id_.get();
+  std::uint32_t* const slot_of_id = active_slot_.get();
+  std::uint32_t* const touched_blocks = touched_.get();
+  auto active = static_cast<std::uint32_t>(active_count_);
+  std::size_t touched = touched_count_;
+  const __m512i scratch =
+      _mm512_set1_epi32(static_cast<int>(slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0)));
+  const __m512i weave =
+      _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+  const __m512i unweave =
+      _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
+  const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512i local_mask = _mm512_set1_epi32(kVoxels - 1);
+  const __m512i one = _mm512_set1_epi64(1);
+  alignas(64) std::uint32_t slot_at[16], id_at[16];
+  constexpr std::size_t kPairsAhead = 32;
+  for (std::size_t k = 0; k < k_end; k += 8) {
+    // The id table is large and visited out of order: the entries a few groups ahead fetched
+    // (a prefetch never faults; entries past the group are other slots or out of range).
+    if (k + kPairsAhead + 8 <= k_end) {
+      for (const std::size_t e : {k + kPairsAhead, k + kPairsAhead + 7, h + k + kPairsAhead,
+                                  h + k + kPairsAhead + 7}) {
+        const std::uint32_t ahead = std::min(slots[e], slot_of(static_cast<std::uint32_t>(
+                                                                   capacity_.blocks), 0));
+        __builtin_prefetch(ids + ahead, 1);
+      }
+    }
+    const __m512i a = _mm512_castsi256_si512(_mm256_loadu_si256(
+        reinterpret_cast<const __m256i*>(slots + k)));
+    const __m512i b = _mm512_castsi256_si512(_mm256_loadu_si256(
+        reinterpret_cast<const __m256i*>(slots + h + k)));
+    __m512i s = _mm512_permutex2var_epi32(a, weave, b);
+    // A dropped point (kNone) counts as a voxel of the scratch block: seen, numbered kNone.
+    if (drops) s = _mm512_min_epu32(s, scratch);
+    const __m512i block = _mm512_srli_epi32(s, 6);
+    const __m512i local = _mm512_and_si512(s, local_mask);
+    const __m256i block_lo = _mm512_castsi512_si256(block);
+    const __m256i block_hi = _mm512_extracti64x4_epi64(block, 1);
+    const __m512i mask_lo = _mm512_i32gather_epi64(block_lo, masks, 8);
+    const __m512i mask_hi = _mm512_i32gather_epi64(block_hi, masks, 8);
+    const __m512i bit_lo =
+        _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_castsi512_si256(local)));
+    const __m512i bit_hi =
+        _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(local, 1)));
+    const auto seen = static_cast<__mmask16>(
+        _mm512_test_epi64_mask(mask_lo, bit_lo) |
+        static_cast<unsigned>(_mm512_test_epi64_mask(mask_hi, bit_hi)) << 8);
+    const auto empty = static_cast<__mmask16>(
+        _mm512_testn_epi64_mask(mask_lo, mask_lo) |
+        static_cast<unsigned>(_mm512_testn_epi64_mask(mask_hi, mask_hi)) << 8);
+    const __m512i same_slot = _mm512_conflict_epi32(s);
+    const __mmask16 repeat = _mm512_test_epi32_mask(same_slot, same_slot);
+    const __m512i same_block = _mm512_conflict_epi32(block);
+    const __mmask16 first_in_block = _mm512_testn_epi32_mask(same_block, same_block);
+    const auto fresh = static_cast<__mmask16>(~seen & ~repeat);
+    const auto entering = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(fresh)));
+
+    __m512i id = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), seen, s, ids, 4);
+    id = _mm512_mask_expand_epi32(
+        id, fresh, _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(active)), lane));
+    const auto repeat_of_fresh = static_cast<__mmask16>(repeat & ~seen);
+    if (repeat_of_fresh != 0) {
+      // The lowest earlier lane with the same slot: 31 - lzcnt(c & -c).
+      const __m512i lowest =
+          _mm512_and_si512(same_slot, _mm512_sub_epi32(_mm512_setzero_si512(), same_slot));
+      const __m512i first = _mm512_sub_epi32(_mm512_set1_epi32(31), _mm512_lzcnt_epi32(lowest));
+      id = _mm512_mask_permutexvar_epi32(id, repeat_of_fresh, first, id);
+    }
+
+    const auto listed = static_cast<__mmask16>(empty & first_in_block);
+    const auto entered = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(listed)));
+    _mm512_mask_storeu_epi32(touched_blocks + touched, static_cast<__mmask16>((1u << entered) - 1u),
+                             _mm512_maskz_compress_epi32(listed, block));
+    touched += entered;
+    _mm512_mask_storeu_epi32(slot_of_id + active, static_cast<__mmask16>((1u << entering) - 1u),
+                             _mm512_maskz_compress_epi32(fresh, s));
+    if (fresh != 0) {
+      _mm512_store_si512(slot_at, s);
+      _mm512_store_si512(id_at, id);
+      for (unsigned f = fresh; f != 0; f &= f - 1) {
+        const std::uint32_t slot = slot_at[std::countr_zero(f)];
+        masks[block_of(slot)] |= Mask{1} << local_of(slot);
+        ids[slot] = id_at[std::countr_zero(f)];
+      }
+    }
+    active += entering;
+    const __m512i out = _mm512_permutexvar_epi32(unweave, id);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + k), _mm512_castsi512_si256(out));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + h + k),
+                        _mm512_extracti64x4_epi64(out, 1));
+  }
+  active_count_ = active;
+  touched_count_ = touched;
+  return k_end;
+#else
+  (void)slots;
+  (void)n;
+  (void)drops;
+  return 0;
+#endif
+}
+
 void BlockStore::reset_frame() {
   // Blocks stay allocated: the next cycle of a static cell hits the same blocks again, and
   // blocks without persistent fields are reclaimed when the pool runs dry (allocate_block).

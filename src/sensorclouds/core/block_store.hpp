@@ -275,6 +275,10 @@ class BlockStore {
   // touch_all(); kDrops: some slots are kNone.
   template <bool kDrops>
   void touch_run(std::uint32_t* slots, std::size_t n) {
+    const std::size_t h = (n + 1) / 2;
+    // The first pairs (entry k, entry h + k) 16 entries at a time where the CPU allows, the rest
+    // one entry at a time: the same numbers either way.
+    const std::size_t k0 = touch_pairs(slots, n, kDrops);
     // Counters in locals: stored through the tables' pointers they would be reloaded per voxel.
     std::size_t active = active_count_, touched = touched_count_;
     Mask* masks = active_mask_.data();
@@ -308,14 +312,16 @@ class BlockStore {
       active += !seen;
       slots[k] = id;
     };
-    const std::size_t h = (n + 1) / 2;
-    for (std::size_t k = 0; k < h; ++k) {
+    for (std::size_t k = k0; k < h; ++k) {
       step(k, h);
       if (h + k < n) step(h + k, n);
     }
     active_count_ = active;
     touched_count_ = touched;
   }
+  /// touch_run()'s pairs k < k0 (the returned k0, a multiple of 8 with h + k0 <= n), numbered
+  /// in the same order, 16 entries at a time with AVX-512 (0 without it).
+  std::size_t touch_pairs(std::uint32_t* slots, std::size_t n, bool drops);
   void release(std::uint32_t block);
   void reclaim();
 
