@@ -1,6 +1,7 @@
 // Field value types: the closed set of element types a model field can have.
 #pragma once
 
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -29,6 +30,23 @@ inline constexpr bool is_field_value_v =
 /// What a type must be to live in a field.
 template <class T>
 concept FieldValue = is_field_value_v<T>;
+
+/// `take_a ? a : b` by bit operations. In a loop over a column, GCC turns the conditional into a
+/// conditional load and leaves the loop scalar; this select vectorises.
+template <FieldValue T>
+constexpr T select_value(bool take_a, T a, T b) {
+  if constexpr (std::is_same_v<T, Vec3f>) {
+    return {select_value(take_a, a.x, b.x), select_value(take_a, a.y, b.y),
+            select_value(take_a, a.z, b.z)};
+  } else {
+    using U = std::conditional_t<
+        sizeof(T) == 8, std::uint64_t,
+        std::conditional_t<sizeof(T) == 4, std::uint32_t,
+                           std::conditional_t<sizeof(T) == 2, std::uint16_t, std::uint8_t>>>;
+    const auto m = static_cast<U>(U{0} - static_cast<U>(take_a));
+    return std::bit_cast<T>(static_cast<U>((std::bit_cast<U>(a) & m) | (std::bit_cast<U>(b) & ~m)));
+  }
+}
 
 template <FieldValue T>
 constexpr FieldType field_type_of() {

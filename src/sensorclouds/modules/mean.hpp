@@ -1,7 +1,6 @@
 // Mean of the values inserted into a voxel this cycle (f32, f64, vec3f).
 #pragma once
 
-#include <bit>
 #include <cstdint>
 #include <string_view>
 #include <type_traits>
@@ -30,27 +29,17 @@ struct Mean {
     s.sum = s.sum + v;
   }
   // Without a branch: the quotient is computed for an empty voxel too and discarded by a
-  // select on the bits (GCC does not vectorise `any ? q : out` here, it turns it into a
-  // conditional load), so the loop over the active set vectorises.
+  // select on the bits (select_value), so the loop over the active set vectorises.
   template <class T>
   void finalize(const State<T>& s, const Shared& shared, T& out) const {
     const bool any = shared.count != 0;
     if constexpr (std::is_same_v<T, Vec3f>) {
       const float c = static_cast<float>(shared.count);
-      out = {pick(any, s.sum.x / c, out.x), pick(any, s.sum.y / c, out.y),
-             pick(any, s.sum.z / c, out.z)};
+      out = select_value(any, Vec3f{s.sum.x / c, s.sum.y / c, s.sum.z / c}, out);
     } else {
       // A division, as PCL's VoxelGrid does.
-      out = pick(any, s.sum / static_cast<T>(shared.count), out);
+      out = select_value(any, s.sum / static_cast<T>(shared.count), out);
     }
-  }
-
- private:
-  template <class F>
-  static F pick(bool take_a, F a, F b) {
-    using U = std::conditional_t<sizeof(F) == 8, std::uint64_t, std::uint32_t>;
-    const U m = U{0} - static_cast<U>(take_a);
-    return std::bit_cast<F>((std::bit_cast<U>(a) & m) | (std::bit_cast<U>(b) & ~m));
   }
 };
 
