@@ -725,7 +725,8 @@ void Pipeline::run_inserter(std::size_t index) {
 // the block lookups in parallel; the allocations and active-set numbers in point order on one
 // thread; then every aggregator, in slice order. The numbering of slice s runs beside the
 // accumulation of slice s - 1 and the kernel of slice s + 1, which touch neither the block index
-// nor the active set; the lookups of slice s + 1 follow, once slice s allocated its blocks.
+// nor the active set; the lookups of slice s + 1 follow once slice s allocated its blocks, or
+// run beside its numbering when it allocates none.
 void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertContext& ctx,
                         InsertCounts& c) {
   const Impl::InsertStep& step = impl_->inserts[index];
@@ -746,22 +747,30 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
   // Voxels of the slice looked up last whose block was missing (read by its numbering, before
   // the next slice's lookups).
   std::size_t missing = 0;
-  const auto find = [&](std::size_t s) {
+  // The lookups of a slice, chunk by chunk on whichever thread, into per-thread counts.
+  const auto clear_counts = [&] {
     std::fill(impl_->thread_counts.begin(), impl_->thread_counts.end(), InsertCounts{});
     std::fill(impl_->thread_missing.begin(), impl_->thread_missing.end(), 0);
-    Staging& w = area(s);
-    const std::size_t m = count_of(s);
-    executor_.parallel_for(chunks_of(s), 4, [&](std::size_t c0, std::size_t c1) {
-      const auto t = static_cast<std::size_t>(executor_.thread_index());
-      impl_->thread_missing[t] +=
-          find_slots(*store_, w, c0 * Staging::kChunk, std::min(m, c1 * Staging::kChunk),
-                     impl_->thread_counts[t]);
-    });
+  };
+  const auto find_chunks = [&](std::size_t s, std::size_t c0, std::size_t c1) {
+    const auto t = static_cast<std::size_t>(executor_.thread_index());
+    impl_->thread_missing[t] +=
+        find_slots(*store_, area(s), c0 * Staging::kChunk, std::min(count_of(s), c1 * Staging::kChunk),
+                   impl_->thread_counts[t]);
+  };
+  const auto sum_counts = [&] {
     missing = 0;
     for (std::size_t t = 0; t < impl_->thread_counts.size(); ++t) {
       c += impl_->thread_counts[t];
       missing += impl_->thread_missing[t];
     }
+  };
+  const auto find = [&](std::size_t s) {
+    clear_counts();
+    executor_.parallel_for(chunks_of(s), 4, [&](std::size_t c0, std::size_t c1) {
+      find_chunks(s, c0, c1);
+    });
+    sum_counts();
   };
   const auto accumulate = [&](std::size_t s, std::size_t feed) {
     step.feeds[feed].accumulate(*store_, area(s), count_of(s), ctx.weight);
@@ -775,9 +784,14 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
   InsertCounts numbered;
   for (std::size_t s = 0; s < slices; ++s) {
     // Tasks: 0 numbers slice s, then one per aggregator of slice s - 1, then one per kernel
-    // chunk of slice s + 1.
+    // chunk of slice s + 1. When slice s allocates no block (a scene seen before), the index
+    // stays as it is while it is numbered: each kernel chunk of slice s + 1 is followed by its
+    // lookups in the same task, on the core that has its points in cache, and no pass of
+    // lookups waits for the numbering.
     const std::size_t feeds = s > 0 ? step.feeds.size() : 0;
     const std::size_t next = s + 1 < slices ? chunks_of(s + 1) : 0;
+    const bool look_up_beside = missing == 0;
+    if (look_up_beside) clear_counts();
     executor_.parallel_for(1 + feeds + next, 1, [&](std::size_t i0, std::size_t i1) {
       for (std::size_t i = i0; i < i1; ++i) {
         if (i == 0) {
@@ -785,11 +799,18 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
         } else if (i <= feeds) {
           accumulate(s - 1, i - 1);
         } else {
-          kernel(s + 1, i - 1 - feeds);
+          const std::size_t ch = i - 1 - feeds;
+          kernel(s + 1, ch);
+          if (look_up_beside) find_chunks(s + 1, ch, ch + 1);
         }
       }
     });
-    if (next > 0) find(s + 1);
+    if (next == 0) continue;
+    if (look_up_beside) {
+      sum_counts();
+    } else {
+      find(s + 1);
+    }
   }
   executor_.parallel_for(step.feeds.size(), 1, [&](std::size_t f0, std::size_t f1) {
     for (std::size_t f = f0; f < f1; ++f) accumulate(slices - 1, f);
