@@ -27,7 +27,7 @@ TEST(ProjectionVisibility, ListsWhatTheDefinitionSays) {
     const std::uint32_t kind = pick(rng);
     const float n = nearest[pixel[i] == sc::kNoPixel ? 0 : pixel[i]];
     z[i] = kind == 1   ? std::numeric_limits<float>::quiet_NaN()
-           : kind == 2 ? n + margin  // at the margin: seen
+           : kind == 2 ? n + margin                         // at the margin: seen
            : kind == 3 ? std::nextafter(n + margin, 10.0f)  // just beyond it: hidden
                        : depth(rng);
   }

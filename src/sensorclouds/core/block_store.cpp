@@ -241,10 +241,8 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
   std::size_t touched = touched_count_;
   const __m512i scratch =
       _mm512_set1_epi32(static_cast<int>(slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0)));
-  const __m512i weave =
-      _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
-  const __m512i unweave =
-      _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
+  const __m512i weave = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+  const __m512i unweave = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
   const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   const __m512i local_mask = _mm512_set1_epi32(kVoxels - 1);
   const __m512i one = _mm512_set1_epi64(1);
@@ -254,17 +252,17 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
     // The id table is large and visited out of order: the entries a few groups ahead fetched
     // (a prefetch never faults; entries past the group are other slots or out of range).
     if (k + kPairsAhead + 8 <= k_end) {
-      for (const std::size_t e : {k + kPairsAhead, k + kPairsAhead + 7, h + k + kPairsAhead,
-                                  h + k + kPairsAhead + 7}) {
-        const std::uint32_t ahead = std::min(slots[e], slot_of(static_cast<std::uint32_t>(
-                                                                   capacity_.blocks), 0));
+      for (const std::size_t e :
+           {k + kPairsAhead, k + kPairsAhead + 7, h + k + kPairsAhead, h + k + kPairsAhead + 7}) {
+        const std::uint32_t ahead =
+            std::min(slots[e], slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0));
         __builtin_prefetch(ids + ahead, 1);
       }
     }
-    const __m512i a = _mm512_castsi256_si512(_mm256_loadu_si256(
-        reinterpret_cast<const __m256i*>(slots + k)));
-    const __m512i b = _mm512_castsi256_si512(_mm256_loadu_si256(
-        reinterpret_cast<const __m256i*>(slots + h + k)));
+    const __m512i a =
+        _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + k)));
+    const __m512i b =
+        _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + h + k)));
     __m512i s = _mm512_permutex2var_epi32(a, weave, b);
     // A dropped point (kNone) counts as a voxel of the scratch block: seen, numbered kNone.
     if (drops) s = _mm512_min_epu32(s, scratch);
@@ -278,9 +276,9 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
         _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_castsi512_si256(local)));
     const __m512i bit_hi =
         _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(local, 1)));
-    const auto seen = static_cast<__mmask16>(
-        _mm512_test_epi64_mask(mask_lo, bit_lo) |
-        static_cast<unsigned>(_mm512_test_epi64_mask(mask_hi, bit_hi)) << 8);
+    const auto seen =
+        static_cast<__mmask16>(_mm512_test_epi64_mask(mask_lo, bit_lo) |
+                               static_cast<unsigned>(_mm512_test_epi64_mask(mask_hi, bit_hi)) << 8);
     const auto empty = static_cast<__mmask16>(
         _mm512_testn_epi64_mask(mask_lo, mask_lo) |
         static_cast<unsigned>(_mm512_testn_epi64_mask(mask_hi, mask_hi)) << 8);

@@ -755,8 +755,8 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
   const auto find_chunks = [&](std::size_t s, std::size_t c0, std::size_t c1) {
     const auto t = static_cast<std::size_t>(executor_.thread_index());
     impl_->thread_missing[t] +=
-        find_slots(*store_, area(s), c0 * Staging::kChunk, std::min(count_of(s), c1 * Staging::kChunk),
-                   impl_->thread_counts[t]);
+        find_slots(*store_, area(s), c0 * Staging::kChunk,
+                   std::min(count_of(s), c1 * Staging::kChunk), impl_->thread_counts[t]);
   };
   const auto sum_counts = [&] {
     missing = 0;
@@ -767,9 +767,8 @@ void Pipeline::run_wide(std::size_t index, std::size_t points, const InsertConte
   };
   const auto find = [&](std::size_t s) {
     clear_counts();
-    executor_.parallel_for(chunks_of(s), 4, [&](std::size_t c0, std::size_t c1) {
-      find_chunks(s, c0, c1);
-    });
+    executor_.parallel_for(chunks_of(s), 4,
+                           [&](std::size_t c0, std::size_t c1) { find_chunks(s, c0, c1); });
     sum_counts();
   };
   const auto accumulate = [&](std::size_t s, std::size_t feed) {

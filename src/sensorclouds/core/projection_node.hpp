@@ -255,8 +255,7 @@ class ProjectionNodeImpl final : public ProjectionNode {
       alignas(64) std::uint32_t shown[kShownBatch];
       for (std::size_t b0 = begin; b0 < end; b0 += kShownBatch) {
         const std::size_t b1 = std::min(end, b0 + kShownBatch);
-        const std::size_t count =
-            list_visible(pixel, z, nearest, within, b0, b1, shown, outside);
+        const std::size_t count = list_visible(pixel, z, nearest, within, b0, b1, shown, outside);
         sampled += count;
         clear_frame_outputs(store, b0, b1);
         for_each_listed(store, grid, shown, count, [&](VoxelView<C>& v, std::size_t id) {

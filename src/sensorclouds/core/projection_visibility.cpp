@@ -43,8 +43,7 @@ std::size_t list_visible(const std::uint32_t* pixel, const float* z, const float
     const __m512 near = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), in_view, p, nearest, 4);
     const __m512 depth = _mm512_loadu_ps(z + id);
     // Behind: z > nearest + margin, false for NaN (ordered), as in the scalar loop.
-    const __mmask16 behind =
-        _mm512_cmp_ps_mask(depth, _mm512_add_ps(near, within), _CMP_GT_OQ);
+    const __mmask16 behind = _mm512_cmp_ps_mask(depth, _mm512_add_ps(near, within), _CMP_GT_OQ);
     const auto seen = static_cast<__mmask16>(in_view & ~behind);
     const __m512i ids = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(id)), lane);
     // Compressed in a register and stored whole (the list has room: count <= id - begin), not
