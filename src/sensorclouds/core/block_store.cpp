@@ -266,7 +266,7 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
     __m512i s = _mm512_permutex2var_epi32(a, weave, b);
     // A dropped point (kNone) counts as a voxel of the scratch block: seen, numbered kNone.
     if (drops) s = _mm512_min_epu32(s, scratch);
-    const __m512i block = _mm512_srli_epi32(s, 6);
+    const __m512i block = _mm512_srli_epi32(s, 3 * kEdgeBits);  // slot / kVoxels
     const __m512i local = _mm512_and_si512(s, local_mask);
     const __m256i block_lo = _mm512_castsi512_si256(block);
     const __m256i block_hi = _mm512_extracti64x4_epi64(block, 1);
