@@ -239,8 +239,8 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
   std::uint32_t* const touched_blocks = touched_.get();
   auto active = static_cast<std::uint32_t>(active_count_);
   std::size_t touched = touched_count_;
-  const __m512i scratch =
-      _mm512_set1_epi32(static_cast<int>(slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0)));
+  const std::uint32_t scratch_first = scratch_slot();
+  const __m512i scratch = _mm512_set1_epi32(static_cast<int>(scratch_first));
   const __m512i weave = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
   const __m512i unweave = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
   const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
@@ -254,9 +254,7 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
     if (k + kPairsAhead + 8 <= k_end) {
       for (const std::size_t e :
            {k + kPairsAhead, k + kPairsAhead + 7, h + k + kPairsAhead, h + k + kPairsAhead + 7}) {
-        const std::uint32_t ahead =
-            std::min(slots[e], slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0));
-        __builtin_prefetch(ids + ahead, 1);
+        __builtin_prefetch(ids + std::min(slots[e], scratch_first), 1);
       }
     }
     const __m512i a =

@@ -271,6 +271,11 @@ class BlockStore {
     return (((bz & m) << kSuperBits | (by & m)) << kSuperBits) | (bx & m);
   }
   std::uint32_t allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz);
+  // The first slot of touch_all's scratch block (the one after the pool), where dropped points
+  // (kNone, above every slot) are numbered.
+  std::uint32_t scratch_slot() const {
+    return slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0);
+  }
 
   // touch_all(); kDrops: some slots are kNone.
   template <bool kDrops>
@@ -285,7 +290,7 @@ class BlockStore {
     std::uint32_t* ids = active_id_.get();
     std::uint32_t* slot_of_id = active_slot_.get();
     std::uint32_t* touched_blocks = touched_.get();
-    const std::uint32_t scratch_slot = slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0);
+    const std::uint32_t scratch = scratch_slot();
     const std::size_t spare_id = capacity_.active_voxels;
     const auto step = [&](std::size_t k, std::size_t end) {
       // The id table is large and visited out of order: fetch a few voxels ahead (a prefetch
@@ -294,7 +299,7 @@ class BlockStore {
       // A dropped point (kNone) goes to the scratch block: every voxel of it seen, each
       // numbered kNone, so it changes nothing and comes out kNone, without a branch (a camera's
       // invalid pixels follow no pattern).
-      const std::uint32_t slot = kDrops ? std::min(slots[k], scratch_slot) : slots[k];
+      const std::uint32_t slot = kDrops ? std::min(slots[k], scratch) : slots[k];
       const std::uint32_t block = block_of(slot);
       const Mask bit = Mask{1} << local_of(slot);
       const Mask mask = masks[block];

@@ -281,10 +281,7 @@ class RayInserterNode final : public InserterNode {
       if (!r.skip_first) run = cleared(x, y, z) ? 1 : 0;
       for (std::int64_t budget = r.budget; budget > 0 && run < stop; --budget) {
         step_ray(x, y, z, tx, ty, tz, sx, sy, sz, dx, dy, dz);
-        if (static_cast<std::uint32_t>(x) >= static_cast<std::uint32_t>(n) ||
-            static_cast<std::uint32_t>(y) >= static_cast<std::uint32_t>(n) ||
-            static_cast<std::uint32_t>(z) >= static_cast<std::uint32_t>(n))
-          return;
+        if (outside_grid(x, y, z, n)) return;
         run = cleared(x, y, z) ? run + 1 : 0;
       }
     }
@@ -294,16 +291,12 @@ class RayInserterNode final : public InserterNode {
     // direction, and the drain finds each word's block once. (Rays that walk to the sensor go
     // through walk_rays(), eight at a time; this is for rays that end in cleared space.)
     void walk_dense(const RaySetup& r) {
-      constexpr int e = BlockStore::kEdgeBits;
-      constexpr std::int32_t mask = BlockStore::kEdge - 1;
-      const auto nb = std::size_t{BlockStore::blocks_per_axis(n)};
+      static_assert(kRayBitsEdge == BlockStore::kEdgeBits);
+      const auto nb = std::int64_t{BlockStore::blocks_per_axis(n)};
       std::uint64_t* const bitset = dense;
       walk(r, [&](std::int32_t x, std::int32_t y, std::int32_t z) {
-        const std::size_t word =
-            (static_cast<std::size_t>(z >> e) * nb + static_cast<std::size_t>(y >> e)) * nb +
-            static_cast<std::size_t>(x >> e);
-        const std::uint64_t bit = std::uint64_t{1}
-                                  << ((x & mask) | (y & mask) << e | (z & mask) << (2 * e));
+        const std::int64_t word = ray_bits_word(x, y, z, nb);
+        const std::uint64_t bit = ray_bits_bit(x, y, z);
         const std::uint64_t before = bitset[word];
         bitset[word] = before | bit;
         return (before & bit) != 0;

@@ -12,21 +12,8 @@
 namespace sc {
 namespace {
 
-constexpr int kEdgeBits = 2;  // BlockStore's 4^3 blocks: one word of the bit set each
+constexpr int kEdgeBits = kRayBitsEdge;
 constexpr std::int32_t kEdgeMask = (1 << kEdgeBits) - 1;
-
-std::int64_t word_of(std::int64_t x, std::int64_t y, std::int64_t z, std::int64_t nb) {
-  return ((z >> kEdgeBits) * nb + (y >> kEdgeBits)) * nb + (x >> kEdgeBits);
-}
-std::uint64_t bit_of(std::int64_t x, std::int64_t y, std::int64_t z) {
-  return std::uint64_t{1} << ((x & kEdgeMask) | (y & kEdgeMask) << kEdgeBits |
-                              (z & kEdgeMask) << (2 * kEdgeBits));
-}
-bool outside(std::int64_t x, std::int64_t y, std::int64_t z, int n) {
-  const auto u = static_cast<std::uint64_t>(n);
-  return static_cast<std::uint64_t>(x) >= u || static_cast<std::uint64_t>(y) >= u ||
-         static_cast<std::uint64_t>(z) >= u;
-}
 
 #if SC_RAY_LANES
 // Ors the log into the bit set: four runs interleaved, so that entries of one block (which
@@ -194,7 +181,7 @@ void RayBatch::add(const RaySetup& r, int n) {
     // One step of the walk, so that every lane marks the voxel it starts in.
     if (budget == 0) return;
     step_ray(x, y, z, tx, ty, tz, r.s[0], r.s[1], r.s[2], r.d[0], r.d[1], r.d[2]);
-    if (outside(x, y, z, n)) return;
+    if (outside_grid(x, y, z, n)) return;
     --budget;
   }
   const std::size_t i = count++;
@@ -222,11 +209,11 @@ void walk_rays_scalar(RayLanesScratch& scratch, std::uint64_t* bits, int n, Fill
       std::int64_t x = batch.k[0][i], y = batch.k[1][i], z = batch.k[2][i];
       double tx = batch.t[0][i], ty = batch.t[1][i], tz = batch.t[2][i];
       for (std::int64_t v = batch.visits[i];;) {
-        bits[word_of(x, y, z, nb)] |= bit_of(x, y, z);
+        bits[ray_bits_word(x, y, z, nb)] |= ray_bits_bit(x, y, z);
         if (--v == 0) break;
         step_ray(x, y, z, tx, ty, tz, batch.s[0][i], batch.s[1][i], batch.s[2][i], batch.d[0][i],
                  batch.d[1][i], batch.d[2][i]);
-        if (outside(x, y, z, n)) break;
+        if (outside_grid(x, y, z, n)) break;
       }
     }
   }

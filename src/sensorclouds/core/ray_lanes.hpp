@@ -83,6 +83,24 @@ inline bool setup_ray(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const 
   return true;
 }
 
+/// The grid-wide bit set's layout: one 64-bit word per 4^3 block (BlockStore's blocks), words in
+/// block order x, then y, then z over nb blocks per axis; the bit is the voxel's index in its
+/// block.
+inline constexpr int kRayBitsEdge = 2;  // log2 of the block edge
+inline std::int64_t ray_bits_word(std::int64_t x, std::int64_t y, std::int64_t z, std::int64_t nb) {
+  return ((z >> kRayBitsEdge) * nb + (y >> kRayBitsEdge)) * nb + (x >> kRayBitsEdge);
+}
+inline std::uint64_t ray_bits_bit(std::int64_t x, std::int64_t y, std::int64_t z) {
+  constexpr std::int64_t m = (1 << kRayBitsEdge) - 1;
+  return std::uint64_t{1} << ((x & m) | (y & m) << kRayBitsEdge | (z & m) << (2 * kRayBitsEdge));
+}
+/// Whether voxel (x, y, z) lies outside a grid of n voxels per axis.
+inline bool outside_grid(std::int64_t x, std::int64_t y, std::int64_t z, int n) {
+  const auto u = static_cast<std::uint64_t>(n);
+  return static_cast<std::uint64_t>(x) >= u || static_cast<std::uint64_t>(y) >= u ||
+         static_cast<std::uint64_t>(z) >= u;
+}
+
 /// One step of the walk, to the neighbouring voxel across the nearest border: x where its
 /// border is nearer than both others, else y where nearer than z, else z. t: each axis's next
 /// border, d: the parameter between two borders, s: the step per axis.
