@@ -1,12 +1,17 @@
 // BlockStore's batched numberings against its voxel-at-a-time numbering on the same sequence of
 // touches: touch_word (a word of a block, 16 voxels at a time where the CPU allows) against
 // touch_bits, and touch_all (a group of points, 16 at a time where the CPU allows) against
-// touch() called entry by entry in touch_all's documented order.
+// touch() called entry by entry in touch_all's documented order. And all of them, and the block
+// index, against plain maps.
 #include "sensorclouds/core/block_store.hpp"
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <bit>
+#include <map>
 #include <random>
+#include <set>
 #include <vector>
 
 namespace {
@@ -147,6 +152,190 @@ TEST(BlockStore, TouchAllNumbersPointsAsTouchDoes) {
 
 TEST(BlockStore, TouchAllNumbersPointsAsTouchDoesWithDroppedPoints) {
   run_groups(true, 4);
+}
+
+// The active numbers against a plain map, over cycles, until the active set is full and past
+// it. Every way of numbering is mixed in one cycle: one voxel, a block's bits, a word, groups of
+// points with and without drops.
+TEST(BlockStore, NumbersMatchAPlainMapOverCyclesAndPastAFullActiveSet) {
+  const sc::Grid grid(sc::GridConfig{64, 0.1, sc::Origin::corner()});
+  constexpr std::size_t kActive = 700;
+  sc::BlockStore store(grid, one_column(), {4096, kActive});
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<std::uint32_t> coord(0, 15), local(0, 63), pick(0, 99);
+  std::size_t turned_away = 0;
+  for (int cycle = 0; cycle < 6; ++cycle) {
+    std::map<std::uint32_t, std::uint32_t> expected;  // slot -> number
+    std::vector<std::uint32_t> order;                 // slots in numbering order
+    const auto number = [&](std::uint32_t slot) {
+      if (slot == sc::BlockStore::kNone) return sc::BlockStore::kNone;
+      const auto it = expected.find(slot);
+      if (it != expected.end()) return it->second;
+      if (order.size() == kActive) return sc::BlockStore::kNone;
+      const auto id = static_cast<std::uint32_t>(order.size());
+      expected.emplace(slot, id);
+      order.push_back(slot);
+      return id;
+    };
+    // A few blocks, reused, so that voxels are seen again within the cycle.
+    std::vector<std::uint32_t> blocks;
+    for (int i = 0; i < 60; ++i)
+      blocks.push_back(store.find_or_allocate(coord(rng), coord(rng), coord(rng)));
+    const auto any_block = [&] { return blocks[rng() % blocks.size()]; };
+    // On past a full active set: new voxels then get no number.
+    for (int past_full = 0; past_full < 40; past_full += order.size() == kActive ? 1 : 0) {
+      const std::uint32_t r = pick(rng);
+      if (r < 30) {
+        const std::uint32_t b = any_block(), l = local(rng);
+        const std::uint32_t want = number(sc::BlockStore::slot_of(b, l));
+        turned_away += want == sc::BlockStore::kNone;
+        ASSERT_EQ(store.touch(b, l), want);
+      } else if (r < 60) {
+        const std::uint32_t b = any_block();
+        std::uint64_t bits = rng() & rng() & rng();
+        if (r < 40) bits |= rng();
+        std::uint32_t out[64];
+        if (r % 2 == 0) {
+          store.touch_word(b, bits, out);
+        } else {
+          store.touch_bits(b, bits, out);
+        }
+        int i = 0;
+        for (std::uint64_t w = bits; w != 0; w &= w - 1, ++i) {
+          const auto l = static_cast<std::uint32_t>(std::countr_zero(w));
+          ASSERT_EQ(out[i], number(sc::BlockStore::slot_of(b, l)));
+        }
+      } else {
+        const std::size_t n = 1 + rng() % 96;
+        if (order.size() + n > kActive) continue;  // touch_all's caller checks the room
+        std::vector<std::uint32_t> slots(n);
+        for (auto& s : slots) {
+          s = sc::BlockStore::slot_of(any_block(), local(rng));
+          if (r > 90 && pick(rng) < 10) s = sc::BlockStore::kNone;
+        }
+        const std::size_t h = (n + 1) / 2;
+        std::vector<std::uint32_t> want(n);
+        for (std::size_t i = 0; i < h; ++i) {
+          want[i] = number(slots[i]);
+          if (h + i < n) want[h + i] = number(slots[h + i]);
+        }
+        store.touch_all(slots.data(), n);
+        for (std::size_t k = 0; k < n; ++k) ASSERT_EQ(slots[k], want[k]) << "entry " << k;
+      }
+    }
+    ASSERT_EQ(store.active_count(), kActive);
+    const auto listed = store.active_slots();
+    ASSERT_TRUE(std::equal(listed.begin(), listed.end(), order.begin(), order.end()));
+    for (const auto& [slot, id] : expected) {
+      const std::uint32_t b = sc::BlockStore::block_of(slot), l = sc::BlockStore::local_of(slot);
+      ASSERT_TRUE(store.is_active(b, l));
+      ASSERT_EQ(store.active_id(b, l), id);
+    }
+    store.reset_frame();
+    EXPECT_EQ(store.active_count(), 0u);
+  }
+  EXPECT_GT(turned_away, 0u);
+}
+
+// The block index against a plain map: blocks found, allocated and handed back (make_room
+// returns the blocks the cycle did not touch), in 64 superblocks, so that tables empty and are
+// handed back too.
+TEST(BlockStore, TheIndexFindsWhatItHoldsAfterBlocksAreHandedBack) {
+  const sc::Grid grid(sc::GridConfig{256, 0.01, sc::Origin::corner()});
+  constexpr std::size_t kPool = 512;
+  sc::BlockStore store(grid, one_column(), {kPool, 1 << 16});
+  std::mt19937_64 rng(6);
+  std::uniform_int_distribution<std::uint32_t> coord(0, 63);
+  std::vector<std::array<std::uint32_t, 3>> keys;
+  for (int i = 0; i < 500; ++i) keys.push_back({coord(rng), coord(rng), coord(rng)});
+  std::map<std::array<std::uint32_t, 3>, std::uint32_t> held;
+  std::size_t released = 0;
+  for (int cycle = 0; cycle < 30; ++cycle) {
+    // Allocate some, touch some of those (they survive make_room), then hand back the rest.
+    std::set<std::uint32_t> touched;
+    for (int i = 0; i < 1500; ++i) {
+      const auto& k = keys[rng() % keys.size()];
+      const std::uint32_t b = store.find_or_allocate(k[0], k[1], k[2]);
+      ASSERT_NE(b, sc::BlockStore::kNone);
+      const auto it = held.find(k);
+      if (it != held.end()) {
+        ASSERT_EQ(b, it->second);
+      } else {
+        held.emplace(k, b);
+      }
+      if (rng() % 3 == 0) {
+        store.touch(b, 0);
+        touched.insert(b);
+      }
+    }
+    store.make_room(kPool);  // more than is free: every untouched block goes back
+    for (auto it = held.begin(); it != held.end();) {
+      if (touched.count(it->second) == 0) {
+        it = held.erase(it);
+        ++released;
+      } else {
+        ++it;
+      }
+    }
+    ASSERT_EQ(store.live_blocks().size(), held.size());
+    for (const auto& k : keys) {
+      const auto it = held.find(k);
+      const std::uint32_t want = it == held.end() ? sc::BlockStore::kNone : it->second;
+      ASSERT_EQ(store.find(k[0], k[1], k[2]), want);
+      ASSERT_EQ(store.index().find(k[0], k[1], k[2]), want);
+    }
+    store.reset_frame();
+  }
+  EXPECT_GT(released, 1000u);
+}
+
+// A static scene: the same groups numbered cycle after cycle give the same numbers, the last
+// groups of each cycle numbered one voxel at a time as the active set fills.
+TEST(BlockStore, AStaticSceneKeepsItsNumbersOverManyCycles) {
+  const sc::Grid grid(sc::GridConfig{64, 0.1, sc::Origin::corner()});
+  constexpr std::size_t kActive = 2047;
+  sc::BlockStore store(grid, one_column(), {4096, kActive});
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<std::uint32_t> coord(0, 15), local(0, 63);
+  std::vector<std::uint32_t> scene;
+  std::set<std::uint32_t> distinct;
+  while (distinct.size() < kActive - 40) {
+    const std::uint32_t b = store.find_or_allocate(coord(rng), coord(rng), coord(rng));
+    for (int i = 0; i < 6; ++i) {
+      const std::uint32_t slot = sc::BlockStore::slot_of(b, local(rng));
+      scene.push_back(slot);
+      scene.push_back(slot);  // each voxel twice in a row, as a camera's neighbouring pixels
+      distinct.insert(slot);
+    }
+  }
+  std::vector<std::uint32_t> first;
+  for (int cycle = 0; cycle < 300; ++cycle) {
+    std::vector<std::uint32_t> numbers;
+    for (std::size_t g0 = 0; g0 < scene.size(); g0 += 512) {
+      std::vector<std::uint32_t> group(
+          scene.begin() + static_cast<std::ptrdiff_t>(g0),
+          scene.begin() + static_cast<std::ptrdiff_t>(std::min(scene.size(), g0 + 512)));
+      if (store.active_count() + group.size() > store.active_capacity()) {
+        for (auto& s : group)
+          s = store.touch(sc::BlockStore::block_of(s), sc::BlockStore::local_of(s));
+      } else {
+        store.touch_all(group.data(), group.size());
+      }
+      numbers.insert(numbers.end(), group.begin(), group.end());
+    }
+    if (cycle == 0) {
+      first = numbers;
+      EXPECT_EQ(store.active_count(), distinct.size());
+    } else {
+      ASSERT_EQ(numbers, first) << "cycle " << cycle;
+    }
+    for (std::size_t k = 0; k < scene.size(); ++k) {
+      ASSERT_EQ(
+          store.active_id(sc::BlockStore::block_of(scene[k]), sc::BlockStore::local_of(scene[k])),
+          first[k]);
+    }
+    store.reset_frame();
+  }
 }
 
 }  // namespace
