@@ -44,10 +44,10 @@ void expect_same_active_set(const sc::BlockStore& a, const sc::BlockStore& b) {
 
 // Words with every density: single voxels (as a hit), sparse and nearly full ones, some
 // overlapping voxels already active.
-void run(std::size_t active_capacity, std::uint64_t seed) {
+void run(std::size_t active_capacity, std::uint64_t seed, sc::NumberLayout layout) {
   const sc::Grid grid(sc::GridConfig{64, 0.1, sc::Origin::corner()});
-  sc::BlockStore by_word(grid, one_column(), {4096, active_capacity});
-  sc::BlockStore by_voxel(grid, one_column(), {4096, active_capacity});
+  sc::BlockStore by_word(grid, one_column(), {4096, active_capacity, layout});
+  sc::BlockStore by_voxel(grid, one_column(), {4096, active_capacity, layout});
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<std::uint32_t> coord(0, 15), local(0, 63);
   for (int cycle = 0; cycle < 3; ++cycle) {
@@ -84,20 +84,23 @@ void run(std::size_t active_capacity, std::uint64_t seed) {
   }
 }
 
-TEST(BlockStore, TouchWordNumbersVoxelsAsTouchBitsDoes) {
-  run(1 << 16, 1);
+// Every test of the numbering runs on both layouts of the numbers.
+class BlockStoreNumbers : public ::testing::TestWithParam<sc::NumberLayout> {};
+
+TEST_P(BlockStoreNumbers, TouchWordNumbersVoxelsAsTouchBitsDoes) {
+  run(1 << 16, 1, GetParam());
 }
 
-TEST(BlockStore, TouchWordNumbersVoxelsAsTouchBitsDoesWhenTheActiveSetRunsFull) {
-  run(1000, 2);
+TEST_P(BlockStoreNumbers, TouchWordNumbersVoxelsAsTouchBitsDoesWhenTheActiveSetRunsFull) {
+  run(1000, 2, GetParam());
 }
 
 // Groups as an inserter's points make them: runs of points in one voxel, neighbours in one
 // block, jumps, dropped points (kNone) in some groups, every length from 1 to a full group.
-void run_groups(bool with_drops, std::uint64_t seed) {
+void run_groups(bool with_drops, std::uint64_t seed, sc::NumberLayout layout) {
   const sc::Grid grid(sc::GridConfig{64, 0.1, sc::Origin::corner()});
-  sc::BlockStore batched(grid, one_column(), {4096, 1 << 16});
-  sc::BlockStore reference(grid, one_column(), {4096, 1 << 16});
+  sc::BlockStore batched(grid, one_column(), {4096, 1 << 16, layout});
+  sc::BlockStore reference(grid, one_column(), {4096, 1 << 16, layout});
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<std::uint32_t> coord(0, 15), local(0, 63), pick(0, 99);
   std::size_t repeats = 0, drops = 0, numbered = 0;
@@ -146,21 +149,24 @@ void run_groups(bool with_drops, std::uint64_t seed) {
   EXPECT_EQ(drops > 0, with_drops);
 }
 
-TEST(BlockStore, TouchAllNumbersPointsAsTouchDoes) {
-  run_groups(false, 3);
+TEST_P(BlockStoreNumbers, TouchAllNumbersPointsAsTouchDoes) {
+  run_groups(false, 3, GetParam());
 }
 
-TEST(BlockStore, TouchAllNumbersPointsAsTouchDoesWithDroppedPoints) {
-  run_groups(true, 4);
+TEST_P(BlockStoreNumbers, TouchAllNumbersPointsAsTouchDoesWithDroppedPoints) {
+  run_groups(true, 4, GetParam());
 }
 
 // The active numbers against a plain map, over cycles, until the active set is full and past
 // it. Every way of numbering is mixed in one cycle: one voxel, a block's bits, a word, groups of
-// points with and without drops.
-TEST(BlockStore, NumbersMatchAPlainMapOverCyclesAndPastAFullActiveSet) {
+// points with and without drops. Hashed, the table has 2048 entries (32 windows): the 60
+// blocks a cycle uses share windows, so homes collide, and the entries of earlier cycles stay
+// in the table.
+TEST_P(BlockStoreNumbers, NumbersMatchAPlainMapOverCyclesAndPastAFullActiveSet) {
   const sc::Grid grid(sc::GridConfig{64, 0.1, sc::Origin::corner()});
-  constexpr std::size_t kActive = 700;
-  sc::BlockStore store(grid, one_column(), {4096, kActive});
+  constexpr std::size_t kActive = 300;
+  sc::BlockStore store(grid, one_column(), {4096, kActive, GetParam()});
+  EXPECT_EQ(store.direct_numbers(), GetParam() == sc::NumberLayout::direct);
   std::mt19937_64 rng(5);
   std::uniform_int_distribution<std::uint32_t> coord(0, 15), local(0, 63), pick(0, 99);
   std::size_t turned_away = 0;
@@ -238,18 +244,22 @@ TEST(BlockStore, NumbersMatchAPlainMapOverCyclesAndPastAFullActiveSet) {
 }
 
 // The block index against a plain map: blocks found, allocated and handed back (make_room
-// returns the blocks the cycle did not touch), in 64 superblocks, so that tables empty and are
-// handed back too.
-TEST(BlockStore, TheIndexFindsWhatItHoldsAfterBlocksAreHandedBack) {
-  const sc::Grid grid(sc::GridConfig{256, 0.01, sc::Origin::corner()});
+// returns the blocks the cycle did not touch). Direct (n = 256): the keys span all 64
+// superblocks, whose tables empty and are handed back too. Hashed (n = 4096): the table nearly
+// as full as it gets (a quarter), so that some keys lie beyond the two entries find_near()
+// reads.
+void index_against_a_map(int n) {
+  const sc::Grid grid(sc::GridConfig{n, 0.01, sc::Origin::corner()});
   constexpr std::size_t kPool = 512;
   sc::BlockStore store(grid, one_column(), {kPool, 1 << 16});
+  const bool hashed = !store.has_direct_index();
+  ASSERT_EQ(hashed, n > 256);
   std::mt19937_64 rng(6);
   std::uniform_int_distribution<std::uint32_t> coord(0, 63);
   std::vector<std::array<std::uint32_t, 3>> keys;
   for (int i = 0; i < 500; ++i) keys.push_back({coord(rng), coord(rng), coord(rng)});
   std::map<std::array<std::uint32_t, 3>, std::uint32_t> held;
-  std::size_t released = 0;
+  std::size_t released = 0, far = 0;
   for (int cycle = 0; cycle < 30; ++cycle) {
     // Allocate some, touch some of those (they survive make_room), then hand back the rest.
     std::set<std::uint32_t> touched;
@@ -282,19 +292,31 @@ TEST(BlockStore, TheIndexFindsWhatItHoldsAfterBlocksAreHandedBack) {
       const auto it = held.find(k);
       const std::uint32_t want = it == held.end() ? sc::BlockStore::kNone : it->second;
       ASSERT_EQ(store.find(k[0], k[1], k[2]), want);
-      ASSERT_EQ(store.index().find(k[0], k[1], k[2]), want);
+      const std::uint32_t near = hashed ? store.index().find_near(k[0], k[1], k[2])
+                                        : store.direct_index().find_near(k[0], k[1], k[2]);
+      ASSERT_TRUE(near == want || (hashed && near == sc::BlockStore::kFar));
+      far += near == sc::BlockStore::kFar;
     }
     store.reset_frame();
   }
   EXPECT_GT(released, 1000u);
+  EXPECT_EQ(far > 0, hashed);
+}
+
+TEST(BlockStore, TheDirectIndexFindsWhatItHoldsAfterBlocksAreHandedBack) {
+  index_against_a_map(256);
+}
+
+TEST(BlockStore, TheHashedIndexFindsWhatItHoldsAfterBlocksAreHandedBack) {
+  index_against_a_map(4096);
 }
 
 // A static scene: the same groups numbered cycle after cycle give the same numbers, the last
 // groups of each cycle numbered one voxel at a time as the active set fills.
-TEST(BlockStore, AStaticSceneKeepsItsNumbersOverManyCycles) {
+TEST_P(BlockStoreNumbers, AStaticSceneKeepsItsNumbersOverManyCycles) {
   const sc::Grid grid(sc::GridConfig{64, 0.1, sc::Origin::corner()});
-  constexpr std::size_t kActive = 2047;
-  sc::BlockStore store(grid, one_column(), {4096, kActive});
+  constexpr std::size_t kActive = 2047;  // hashed: a table of 8192 entries, a quarter live
+  sc::BlockStore store(grid, one_column(), {4096, kActive, GetParam()});
   std::mt19937_64 rng(7);
   std::uniform_int_distribution<std::uint32_t> coord(0, 15), local(0, 63);
   std::vector<std::uint32_t> scene;
@@ -337,5 +359,11 @@ TEST(BlockStore, AStaticSceneKeepsItsNumbersOverManyCycles) {
     store.reset_frame();
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Layouts, BlockStoreNumbers,
+                         ::testing::Values(sc::NumberLayout::direct, sc::NumberLayout::hashed),
+                         [](const ::testing::TestParamInfo<sc::NumberLayout>& p) {
+                           return p.param == sc::NumberLayout::direct ? "Direct" : "Hashed";
+                         });
 
 }  // namespace

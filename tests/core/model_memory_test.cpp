@@ -2,9 +2,12 @@
 // crash or a silent loss.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "fixtures/test_modules.hpp"
+#include "sensorclouds/core/block_store.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
 #include "sensorclouds/modules/log_odds.hpp"
 #include "sensorclouds/modules/mean.hpp"
@@ -37,13 +40,11 @@ struct App {
 };
 
 TEST(ModelMemory, DoesNotGrowWithTheCubeOfTheGrid) {
-  // Same pool, same scene: n = 256 and n = 4096 reserve nearly the same memory (the index's
-  // upper level is the only part that grows with n, as (n/64)^3 words).
+  // Same pool, same active set: n = 4096 reserves no more than n = 256 (whose blocks are indexed
+  // directly, in at most 64 superblock tables; n = 4096's by hash, nothing sized by the grid).
   App small(256, 0.025, {.block_capacity = 4096, .active_capacity = 32768});
   App large(4096, 0.01, {.block_capacity = 4096, .active_capacity = 32768});
-  const double ratio = static_cast<double>(large.cloud.pipeline().model_bytes()) /
-                       static_cast<double>(small.cloud.pipeline().model_bytes());
-  EXPECT_LT(ratio, 1.5);
+  EXPECT_LE(large.cloud.pipeline().model_bytes(), small.cloud.pipeline().model_bytes());
   EXPECT_LT(large.cloud.pipeline().model_bytes(),
             std::size_t{64} << 20);  // 4096^3 dense f32 x 3 would be 768 GiB
 
@@ -52,6 +53,48 @@ TEST(ModelMemory, DoesNotGrowWithTheCubeOfTheGrid) {
   large.cloud.execute_pipeline();
   EXPECT_EQ(large.cloud.pipeline().active_voxels(), 10000u);
   EXPECT_EQ(large.cloud.pipeline().inserter_stats()[0].cycle.dropped(), 0u);
+}
+
+TEST(ModelMemory, ABlockCostsFewBytesWhateverItsVoxels) {
+  // A sparse surface at fine resolution fills one or two voxels of a block: what a block costs
+  // by itself (its mask, coordinates, list places, index entries) must stay small beside what
+  // a voxel costs, or memory per occupied voxel would grow with resolution. Measured as the
+  // difference between two pools, the active set the same, numbers hashed.
+  const Grid grid(GridConfig{4096, 0.01, Origin::center()});
+  ColumnSpec value;
+  value.name = "value";
+  value.element_bytes = 4;
+  value.element_align = 4;
+  value.reset_value.assign(4, std::byte{0});
+  const auto bytes = [&](std::size_t blocks, std::size_t active, NumberLayout layout) {
+    return BlockStore(grid, {value}, {blocks, active, layout}).reserved_bytes();
+  };
+  const double per_block = static_cast<double>(bytes(8192, 32768, NumberLayout::hashed) -
+                                               bytes(4096, 32768, NumberLayout::hashed)) /
+                           4096.0;
+  EXPECT_LE(per_block, 96.0);
+  // A voxel of the active set: its column, its slot, its number's entries (four, and their live
+  // bits).
+  const double per_voxel = static_cast<double>(bytes(4096, 65536, NumberLayout::hashed) -
+                                               bytes(4096, 32768, NumberLayout::hashed)) /
+                           32768.0;
+  EXPECT_LE(per_voxel, 48.0);
+  // Numbered directly, a block carries its 64 numbers too.
+  const double direct_per_block = static_cast<double>(bytes(8192, 32768, NumberLayout::direct) -
+                                                      bytes(4096, 32768, NumberLayout::direct)) /
+                                  4096.0;
+  EXPECT_GE(direct_per_block, 256.0);
+  // By default, whichever of the two reserves less.
+  for (const auto& [blocks, active] : {std::pair<std::size_t, std::size_t>{4096, 32768},
+                                       {8192, 32768},
+                                       {25000, 43500},
+                                       {7000, 34600},
+                                       {60000, 2000000}}) {
+    EXPECT_EQ(bytes(blocks, active, NumberLayout::smallest),
+              std::min(bytes(blocks, active, NumberLayout::direct),
+                       bytes(blocks, active, NumberLayout::hashed)))
+        << blocks << " blocks, " << active << " voxels";
+  }
 }
 
 TEST(ModelMemory, AFullBlockPoolCompletesTheCycleAndCountsTheOverflow) {

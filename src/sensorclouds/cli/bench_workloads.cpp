@@ -182,13 +182,8 @@ GridConfig grid_for(const Cloud& c, double resolution) {
 
 struct Needs {
   std::size_t voxels = 0, blocks = 0, outside = 0;
-  std::size_t superblocks = 0;  // the index's upper level: 16^3 blocks each
-  // The pool to ask for: the block store bounds its superblock tables by block capacity / 64,
-  // so a sparse cloud (few blocks per superblock) needs a larger pool for its index.
-  std::size_t block_capacity() const {
-    const std::size_t b = blocks + blocks / 100 + 64;
-    return std::max(b, 64 * (superblocks + superblocks / 100 + 1));
-  }
+  // The pool to ask for.
+  std::size_t block_capacity() const { return blocks + blocks / 100 + 64; }
 };
 
 // The counting pass: the voxels and blocks the cloud occupies, each point placed exactly as
@@ -219,13 +214,6 @@ Needs count_needs(const Grid& grid, const Cloud& c) {
   std::sort(voxels.begin(), voxels.end());
   voxels.erase(std::unique(voxels.begin(), voxels.end()), voxels.end());
   needs.blocks = voxels.size();
-  constexpr int s = BlockStore::kEdgeBits + BlockStore::kSuperBits;
-  const std::uint64_t super_field = ((std::uint64_t{1} << 21) - 1) & ~((std::uint64_t{1} << s) - 1);
-  const std::uint64_t to_super = super_field << 42 | super_field << 21 | super_field;
-  for (auto& v : voxels) v &= to_super;
-  std::sort(voxels.begin(), voxels.end());
-  needs.superblocks =
-      static_cast<std::size_t>(std::unique(voxels.begin(), voxels.end()) - voxels.begin());
   return needs;
 }
 
@@ -586,16 +574,6 @@ class Bench {
       const BlockStore& store = probe.cloud->pipeline().store();
       needs.blocks = store.live_blocks().size();
       needs.voxels = probe.cloud->pipeline().active_voxels();
-      std::vector<std::uint64_t> supers;
-      for (const std::uint32_t b : store.live_blocks()) {
-        const auto k = store.block_coords(b);
-        constexpr int sb = BlockStore::kSuperBits;
-        supers.push_back(std::uint64_t{k[2] >> sb} << 42 | std::uint64_t{k[1] >> sb} << 21 |
-                         (k[0] >> sb));
-      }
-      std::sort(supers.begin(), supers.end());
-      needs.superblocks =
-          static_cast<std::size_t>(std::unique(supers.begin(), supers.end()) - supers.begin());
     }
     progress_->task(fmt::format("occupancy ({}): SensorClouds rays", which));
     OccupancyApp app(c, needs.block_capacity(), with_margin(needs.voxels), o_.threads, true);

@@ -39,9 +39,11 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   if (capacity_.blocks == 0 || capacity_.active_voxels == 0) {
     throw std::invalid_argument("block store: capacities must be at least one block and one voxel");
   }
+  // Both tables' gathers take signed 32-bit offsets: at most 2^27 index entries (four per
+  // block) and 2^31 number entries (two per active voxel).
   if (capacity_.blocks >= (std::size_t{1} << 25) ||
-      capacity_.active_voxels >= (std::size_t{1} << 31)) {
-    throw std::invalid_argument("block store: capacity beyond 2^25 blocks or 2^31 active voxels");
+      capacity_.active_voxels >= (std::size_t{1} << 30)) {
+    throw std::invalid_argument("block store: capacity beyond 2^25 blocks or 2^30 active voxels");
   }
   const std::size_t blocks = capacity_.blocks, active = capacity_.active_voxels;
 
@@ -87,46 +89,83 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
     }
   }
 
-  super_dim_ = (blocks_per_axis(grid.n()) + (1u << kSuperBits) - 1) >> kSuperBits;
-  const std::size_t supers = std::size_t{super_dim_} * super_dim_ * super_dim_;
-  // Superblock tables are 16 KiB each: bound them by the blocks they could hold at 1/64 fill.
-  // With fewer than 2^25 blocks that is fewer than 2^19 tables, 2^31 entries: Index::find's
-  // signed 32-bit offsets hold.
-  const std::size_t super_capacity = std::min(supers, std::max<std::size_t>(64, blocks / 64));
-  super_of_.assign(supers, kNone);
-  super_blocks_.assign(super_capacity << (3 * kSuperBits), kNone);
-  super_live_.assign(super_capacity, 0);
-  super_free_.resize(super_capacity);
-  for (std::size_t i = 0; i < super_capacity; ++i)
-    super_free_[i] = static_cast<std::uint32_t>(super_capacity - 1 - i);
-  super_free_count_ = super_capacity;
+  if (blocks_per_axis(grid.n()) > (1u << kKeyBits)) {
+    throw std::invalid_argument("block store: more than 1024 blocks per axis");
+  }
+  // The block index: direct up to 256^3 voxels (at most 64 superblock tables), else hashed, at
+  // most a quarter full so that lookups mostly end at the home entry.
+  direct_index_ = blocks_per_axis(grid.n()) <= (4u << kSuperBits);
+  std::size_t index_bytes = 0;
+  if (direct_index_) {
+    super_dim_ = (blocks_per_axis(grid.n()) + (1u << kSuperBits) - 1) >> kSuperBits;
+    const std::size_t supers = std::size_t{super_dim_} * super_dim_ * super_dim_;
+    const std::size_t super_capacity = std::min(supers, std::max<std::size_t>(64, blocks / 64));
+    super_of_.assign(supers, kNone);
+    super_blocks_.assign(super_capacity << (3 * kSuperBits), kNone);
+    super_live_.assign(super_capacity, 0);
+    super_free_.resize(super_capacity);
+    for (std::size_t i = 0; i < super_capacity; ++i)
+      super_free_[i] = static_cast<std::uint32_t>(super_capacity - 1 - i);
+    super_free_count_ = super_capacity;
+    super_slot_of_block_.assign(blocks, kNone);
+    index_bytes = (super_of_.size() + super_blocks_.size() + 2 * super_capacity + blocks) *
+                  sizeof(std::uint32_t);
+  } else {
+    const std::size_t key_entries = std::max<std::size_t>(64, std::bit_ceil(4 * blocks));
+    key_mask_ = static_cast<std::uint32_t>(key_entries - 1);
+    key_shift_ = 32 - std::countr_zero(key_entries);
+    block_entries_ = std::make_unique<std::uint64_t[]>(key_entries);
+    std::fill_n(block_entries_.get(), key_entries, ~std::uint64_t{0});
+    index_bytes = key_entries * sizeof(std::uint64_t);
+  }
 
   free_.resize(blocks);
   for (std::size_t i = 0; i < blocks; ++i) free_[i] = static_cast<std::uint32_t>(blocks - 1 - i);
   free_count_ = blocks;
   coords_.assign(blocks, {0, 0, 0});
-  super_slot_of_block_.assign(blocks, kNone);
   live_ = std::make_unique<std::uint32_t[]>(blocks);
   live_pos_.assign(blocks, kNone);
   // One block more than the pool: touch_all's scratch block for dropped points, all of its
   // voxels active and numbered kNone, never listed as touched.
   active_mask_.assign(blocks + 1, 0);
   active_mask_[blocks] = ~Mask{0};
-  active_id_ = std::make_unique<std::uint32_t[]>((blocks + 1) * kVoxels);
-  std::fill_n(active_id_.get() + blocks * kVoxels, kVoxels, kNone);
+  // The numbers: a table of 64 per block (and the scratch block's, all kNone), or a hash table
+  // in windows of a block's 64 entries, at most a quarter full (a window per block where that is
+  // smaller: then no two slots share a home). Its entries start neither live nor holding a slot.
+  const std::size_t direct_bytes = (blocks + 1) * kVoxels * sizeof(std::uint32_t);
+  const std::size_t id_entries = std::max<std::size_t>(
+      kVoxels,
+      std::min(std::bit_ceil(4 * (active + 1)), std::bit_ceil(std::size_t{kVoxels} * blocks)));
+  const std::size_t windows = id_entries / kVoxels;
+  const std::size_t hashed_bytes = id_entries * sizeof(std::uint64_t) +
+                                   windows * sizeof(std::uint64_t) +
+                                   (windows + 1) * sizeof(std::uint32_t);
+  direct_ids_ = capacity_.numbers == NumberLayout::direct ||
+                (capacity_.numbers == NumberLayout::smallest && direct_bytes <= hashed_bytes);
+  if (direct_ids_) {
+    active_id_ = std::make_unique<std::uint32_t[]>((blocks + 1) * kVoxels);
+    std::fill_n(active_id_.get() + blocks * kVoxels, kVoxels, kNone);
+  } else {
+    id_mask_ = static_cast<std::uint32_t>(id_entries - 1);
+    id_table_ = std::make_unique<std::uint64_t[]>(id_entries);
+    std::fill_n(id_table_.get(), id_entries, ~std::uint64_t{0});
+    id_live_ = std::make_unique<std::uint64_t[]>(windows);
+    std::fill_n(id_live_.get(), windows, 0);
+    id_dirty_ = std::make_unique<std::uint32_t[]>(windows + 1);  // + 1: touch_all writes ahead
+  }
   // One spare entry, written by touch_all for voxels already numbered.
   active_slot_ = std::make_unique<std::uint32_t[]>(active + 1);
   // One spare entry: touch_all writes the next entry unconditionally, then counts it only for
   // a block touched for the first time.
   touched_ = std::make_unique<std::uint32_t[]>(blocks + 1);
 
-  reserved_bytes_ = blocks * (block_bytes_ + kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +
-                              3 * sizeof(std::uint32_t) + 5 * sizeof(std::uint32_t)) +
-                    kVoxels * sizeof(std::uint32_t) + sizeof(Mask) +  // the scratch block
-                    frame_bytes + (active + 1) * sizeof(std::uint32_t) +
-                    super_of_.size() * sizeof(std::uint32_t) +
-                    super_blocks_.size() * sizeof(std::uint32_t) +
-                    super_capacity * 2 * sizeof(std::uint32_t);
+  // Per block: its persistent fields, mask, coordinates, and places in the free, live and
+  // touched lists.
+  reserved_bytes_ = blocks * (block_bytes_ + sizeof(Mask) + 3 * sizeof(std::uint32_t) +
+                              4 * sizeof(std::uint32_t)) +
+                    sizeof(Mask) +  // the scratch block
+                    index_bytes + frame_bytes + (active + 1) * sizeof(std::uint32_t) +
+                    (direct_ids_ ? direct_bytes : hashed_bytes);
 }
 
 void BlockStore::reclaim() {
@@ -140,18 +179,34 @@ void BlockStore::make_room(std::size_t blocks) {
 }
 
 std::uint32_t BlockStore::allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
-  std::uint32_t& s = super_of_[super_index(bx, by, bz)];
-  if (s == kNone) {
-    if (super_free_count_ == 0 || free_count_ == 0) return kNone;
-    s = super_free_[--super_free_count_];
+  std::uint32_t b = kNone;
+  if (direct_index_) {
+    std::uint32_t& s = super_of_[super_index(bx, by, bz)];
+    if (s == kNone) {
+      if (super_free_count_ == 0 || free_count_ == 0) return kNone;
+      s = super_free_[--super_free_count_];
+    }
+    std::uint32_t& slot =
+        super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
+    if (slot != kNone) return slot;
+    if (free_count_ == 0) return kNone;
+    b = free_[--free_count_];
+    slot = b;
+    ++super_live_[s];
+    super_slot_of_block_[b] = s;
+  } else {
+    const std::uint32_t key = block_key(bx, by, bz);
+    // The index holds at most the pool's blocks, a quarter of its entries: a free entry exists.
+    std::uint32_t p = index().home(key);
+    for (; static_cast<std::uint32_t>(block_entries_[p]) != kNone; p = (p + 1) & key_mask_) {
+      if (static_cast<std::uint32_t>(block_entries_[p]) == key) {
+        return static_cast<std::uint32_t>(block_entries_[p] >> 32);
+      }
+    }
+    if (free_count_ == 0) return kNone;
+    b = free_[--free_count_];
+    block_entries_[p] = std::uint64_t{b} << 32 | key;
   }
-  std::uint32_t& slot = super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
-  if (slot != kNone) return slot;
-  if (free_count_ == 0) return kNone;
-  const std::uint32_t b = free_[--free_count_];
-  slot = b;
-  ++super_live_[s];
-  super_slot_of_block_[b] = s;
   coords_[b] = {bx, by, bz};
   live_pos_[b] = static_cast<std::uint32_t>(live_count_);
   live_[live_count_++] = b;
@@ -160,22 +215,106 @@ std::uint32_t BlockStore::allocate_block(std::uint32_t bx, std::uint32_t by, std
 
 void BlockStore::release(std::uint32_t block) {
   const auto [bx, by, bz] = coords_[block];
-  const std::uint32_t s = super_slot_of_block_[block];
-  super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)] = kNone;
-  if (--super_live_[s] == 0) {
-    super_of_[super_index(bx, by, bz)] = kNone;
-    super_free_[super_free_count_++] = s;
+  if (direct_index_) {
+    const std::uint32_t s = super_slot_of_block_[block];
+    super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)] = kNone;
+    if (--super_live_[s] == 0) {
+      super_of_[super_index(bx, by, bz)] = kNone;
+      super_free_[super_free_count_++] = s;
+    }
+    super_slot_of_block_[block] = kNone;
+  } else {
+    unindex(block_key(bx, by, bz));
   }
   const std::uint32_t pos = live_pos_[block];
   const std::uint32_t last = live_[--live_count_];
   live_[pos] = last;
   live_pos_[last] = pos;
   live_pos_[block] = kNone;
-  super_slot_of_block_[block] = kNone;
   free_[free_count_++] = block;
 }
 
+void BlockStore::unindex(std::uint32_t key) {
+  const Index ix = index();
+  std::uint32_t gap = ix.home(key);
+  const auto key_at = [&](std::uint32_t p) {
+    return static_cast<std::uint32_t>(block_entries_[p]);
+  };
+  while (key_at(gap) != key) gap = (gap + 1) & key_mask_;
+  // Backward-shift deletion: each later entry of the run whose home lies at or before the gap
+  // moves into it, so no lookup meets an empty entry before its key.
+  for (std::uint32_t j = (gap + 1) & key_mask_; key_at(j) != kNone; j = (j + 1) & key_mask_) {
+    const std::uint32_t from_home = (j - ix.home(key_at(j))) & key_mask_;
+    if (from_home >= ((j - gap) & key_mask_)) {
+      block_entries_[gap] = block_entries_[j];
+      gap = j;
+    }
+  }
+  block_entries_[gap] = ~std::uint64_t{0};
+}
+
 std::size_t BlockStore::touch_word(std::uint32_t block, Mask bits, std::uint32_t* out) {
+  if (direct_ids_) return touch_word_direct(block, bits, out);
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+  const Mask before = active_mask_[block];
+  const Mask fresh = bits & ~before;
+  const auto entering = static_cast<std::size_t>(std::popcount(fresh));
+  if (entering > capacity_.active_voxels - active_count_) return touch_bits(block, bits, out);
+  // The block's window: voxel l's home is entry l of it (a window never wraps the table), its
+  // live bits one word.
+  const std::uint32_t first = slot_of(block, 0);
+  const std::uint32_t base = id_home(first);
+  std::uint64_t* const window = id_table_.get() + base;
+  const std::uint64_t live = id_live_[base / kVoxels];
+  const __m512i lane = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m512i low = _mm512_set1_epi64(0xffffffff);
+  // Eight voxels at a time, if every home decides: a seen voxel's holds its slot, a new
+  // voxel's is not live. Otherwise one voxel at a time, probing.
+  if ((fresh & live) != 0) return touch_bits(block, bits, out);
+  for (int g = 0; g < kVoxels / 8; ++g) {
+    const auto seen8 = static_cast<__mmask8>((bits & before) >> (8 * g));
+    if (seen8 == 0) continue;
+    const __m512i key = _mm512_and_si512(_mm512_loadu_si512(window + 8 * g), low);
+    const __m512i slot = _mm512_add_epi64(_mm512_set1_epi64(first + 8 * g), lane);
+    if (_mm512_mask_cmpneq_epi64_mask(seen8, key, slot) != 0) return touch_bits(block, bits, out);
+  }
+  auto next = static_cast<std::uint32_t>(active_count_);
+  for (int g = 0; g < kVoxels / 8; ++g) {
+    const auto all8 = static_cast<__mmask8>(bits >> (8 * g));
+    if (all8 == 0) continue;
+    const auto new8 = static_cast<__mmask8>(fresh >> (8 * g));
+    __m512i id = _mm512_srli_epi64(_mm512_loadu_si512(window + 8 * g), 32);
+    if (new8 != 0) {
+      // The voxels entering get the next numbers in local order (expand: lane order), their
+      // entries written at their homes, and their slots go to the end of the active set's slot
+      // list (compress: lane order).
+      const auto k = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(new8)));
+      const __m512i slot = _mm512_add_epi64(_mm512_set1_epi64(first + 8 * g), lane);
+      id = _mm512_mask_expand_epi64(id, new8, _mm512_add_epi64(_mm512_set1_epi64(next), lane));
+      _mm512_mask_storeu_epi64(window + 8 * g, new8,
+                               _mm512_or_si512(slot, _mm512_slli_epi64(id, 32)));
+      _mm256_mask_storeu_epi32(active_slot_.get() + next, static_cast<__mmask8>((1u << k) - 1u),
+                               _mm512_cvtepi64_epi32(_mm512_maskz_compress_epi64(new8, slot)));
+      next += k;
+    }
+    // Every voxel of the group, in local order: its number.
+    const auto k = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(all8)));
+    _mm256_mask_storeu_epi32(out, static_cast<__mmask8>((1u << k) - 1u),
+                             _mm512_cvtepi64_epi32(_mm512_maskz_compress_epi64(all8, id)));
+    out += k;
+  }
+  if (live == 0 && fresh != 0) id_dirty_[id_dirty_count_++] = base / kVoxels;
+  id_live_[base / kVoxels] = live | fresh;
+  active_count_ = next;
+  if (before == 0 && bits != 0) touched_[touched_count_++] = block;
+  active_mask_[block] = before | bits;
+  return 0;
+#else
+  return touch_bits(block, bits, out);
+#endif
+}
+
+std::size_t BlockStore::touch_word_direct(std::uint32_t block, Mask bits, std::uint32_t* out) {
 #if defined(__AVX512F__)
   const Mask before = active_mask_[block];
   const Mask fresh = bits & ~before;
@@ -217,7 +356,7 @@ std::size_t BlockStore::touch_word(std::uint32_t block, Mask bits, std::uint32_t
 #endif
 }
 
-std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool drops) {
+std::size_t BlockStore::touch_pairs_direct(std::uint32_t* slots, std::size_t n, bool drops) {
 #if defined(__AVX512F__) && defined(__AVX512CD__)
   // Sixteen entries in touch_run's order (entry k, entry h + k, entry k + 1, ...), each step a
   // voxel's number as the entries one at a time would give it:
@@ -332,11 +471,219 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
 #endif
 }
 
+std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool drops) {
+#if defined(__AVX512F__) && defined(__AVX512CD__)
+  // Sixteen entries in touch_run's order (entry k, entry h + k, entry k + 1, ...), each step a
+  // voxel's number as the entries one at a time would give it:
+  //  - a voxel already active before the group (its block's mask, gathered) keeps its number;
+  //  - the first entry of a voxel new to the active set takes the next number, in lane order;
+  //  - a later entry of that voxel in the group takes the first one's number (conflict
+  //    detection finds it);
+  //  - a block is listed as touched at the first entry of the group that falls into it, if its
+  //    mask was empty.
+  // Only the new voxels change the tables: their blocks' masks and their numbers' entries are
+  // written one by one (few per group, and several may share a block), their slots appended to
+  // the slot list. A seen voxel's number is gathered from its home entry, and probed for where
+  // the home holds another slot.
+  const std::size_t h = (n + 1) / 2;
+  const std::size_t k_end = (n - h) / 8 * 8;
+  if (k_end == 0) return 0;
+  Mask* const masks = active_mask_.data();
+  std::uint64_t* const table = id_table_.get();
+  // The live bits and their list in locals: stores through the tables (64-bit words, as the
+  // counter is) would otherwise reload the counter after each.
+  std::uint64_t* const live = id_live_.get();
+  std::uint32_t* const dirty = id_dirty_.get();
+  std::size_t dirty_count = id_dirty_count_;
+  std::uint32_t* const slot_of_id = active_slot_.get();
+  std::uint32_t* const touched_blocks = touched_.get();
+  auto active = static_cast<std::uint32_t>(active_count_);
+  std::size_t touched = touched_count_;
+  const std::uint32_t scratch_first = scratch_slot();
+  const __m512i scratch = _mm512_set1_epi32(static_cast<int>(scratch_first));
+  const __m512i weave = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+  const __m512i unweave = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
+  const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512i local_mask = _mm512_set1_epi32(kVoxels - 1);
+  const __m512i one = _mm512_set1_epi64(1);
+  const __m512i window_mix = _mm512_set1_epi32(static_cast<int>(kWindowMix));
+  const __m512i id_mask = _mm512_set1_epi32(static_cast<int>(id_mask_));
+  const __m512i none = _mm512_set1_epi32(-1);
+  alignas(64) std::uint32_t slot_at[16], id_at[16];
+  constexpr std::size_t kPairsAhead = 32;
+  for (std::size_t k = 0; k < k_end; k += 8) {
+    // The table is large and visited out of order: the entries a few groups ahead fetched
+    // (a prefetch never faults, and every home lies inside the table).
+    if (k + kPairsAhead + 8 <= k_end) {
+      for (const std::size_t e :
+           {k + kPairsAhead, k + kPairsAhead + 7, h + k + kPairsAhead, h + k + kPairsAhead + 7}) {
+        __builtin_prefetch(table + id_home(slots[e]), 1);
+      }
+    }
+    const __m512i a =
+        _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + k)));
+    const __m512i b =
+        _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + h + k)));
+    __m512i s = _mm512_permutex2var_epi32(a, weave, b);
+    // A dropped point (kNone) counts as a voxel of the scratch block: seen, numbered kNone.
+    if (drops) s = _mm512_min_epu32(s, scratch);
+    const __m512i block = _mm512_srli_epi32(s, 3 * kEdgeBits);  // slot / kVoxels
+    const __m512i local = _mm512_and_si512(s, local_mask);
+    const __m256i block_lo = _mm512_castsi512_si256(block);
+    const __m256i block_hi = _mm512_extracti64x4_epi64(block, 1);
+    const __m512i mask_lo = _mm512_i32gather_epi64(block_lo, masks, 8);
+    const __m512i mask_hi = _mm512_i32gather_epi64(block_hi, masks, 8);
+    const __m512i bit_lo =
+        _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_castsi512_si256(local)));
+    const __m512i bit_hi =
+        _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(local, 1)));
+    const auto seen =
+        static_cast<__mmask16>(_mm512_test_epi64_mask(mask_lo, bit_lo) |
+                               static_cast<unsigned>(_mm512_test_epi64_mask(mask_hi, bit_hi)) << 8);
+    const auto empty = static_cast<__mmask16>(
+        _mm512_testn_epi64_mask(mask_lo, mask_lo) |
+        static_cast<unsigned>(_mm512_testn_epi64_mask(mask_hi, mask_hi)) << 8);
+    const __m512i same_slot = _mm512_conflict_epi32(s);
+    const __mmask16 repeat = _mm512_test_epi32_mask(same_slot, same_slot);
+    const __m512i same_block = _mm512_conflict_epi32(block);
+    const __mmask16 first_in_block = _mm512_testn_epi32_mask(same_block, same_block);
+    const auto fresh = static_cast<__mmask16>(~seen & ~repeat);
+    const auto entering = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(fresh)));
+
+    const __m512i home = _mm512_and_si512(
+        _mm512_or_si512(_mm512_mullo_epi32(_mm512_andnot_si512(local_mask, s), window_mix), local),
+        id_mask);
+    // A seen voxel's number from its home entry (or probed for, where the home holds another).
+    const __mmask16 dropped = drops ? _mm512_cmpeq_epi32_mask(s, scratch) : __mmask16{0};
+    const auto looked = static_cast<__mmask16>(seen & ~dropped);
+    const __m512i e_lo =
+        _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(looked),
+                                    _mm512_castsi512_si256(home), table, 8);
+    const __m512i e_hi =
+        _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(looked >> 8),
+                                    _mm512_extracti64x4_epi64(home, 1), table, 8);
+    const __m512i key = _mm512_inserti64x4(_mm512_castsi256_si512(_mm512_cvtepi64_epi32(e_lo)),
+                                           _mm512_cvtepi64_epi32(e_hi), 1);
+    const __m512i held = _mm512_inserti64x4(
+        _mm512_castsi256_si512(_mm512_cvtepi64_epi32(_mm512_srli_epi64(e_lo, 32))),
+        _mm512_cvtepi64_epi32(_mm512_srli_epi64(e_hi, 32)), 1);
+    const __mmask16 holds = _mm512_cmpeq_epi32_mask(key, s);
+    __m512i id = _mm512_mask_mov_epi32(none, looked, held);
+    auto far = static_cast<__mmask16>(looked & ~holds);
+    if (far != 0) {
+      // Mostly the entry after the home holds it.
+      const __m512i next = _mm512_and_si512(_mm512_add_epi32(home, _mm512_set1_epi32(1)), id_mask);
+      const __m512i n_lo =
+          _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(far),
+                                      _mm512_castsi512_si256(next), table, 8);
+      const __m512i n_hi =
+          _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(far >> 8),
+                                      _mm512_extracti64x4_epi64(next, 1), table, 8);
+      const __m512i next_key = _mm512_inserti64x4(
+          _mm512_castsi256_si512(_mm512_cvtepi64_epi32(n_lo)), _mm512_cvtepi64_epi32(n_hi), 1);
+      const __m512i next_held = _mm512_inserti64x4(
+          _mm512_castsi256_si512(_mm512_cvtepi64_epi32(_mm512_srli_epi64(n_lo, 32))),
+          _mm512_cvtepi64_epi32(_mm512_srli_epi64(n_hi, 32)), 1);
+      const __mmask16 next_holds = _mm512_mask_cmpeq_epi32_mask(far, next_key, s);
+      id = _mm512_mask_mov_epi32(id, next_holds, next_held);
+      far = static_cast<__mmask16>(far & ~next_holds);
+    }
+    if (far != 0) {
+      _mm512_store_si512(slot_at, s);
+      _mm512_store_si512(id_at, id);
+      for (unsigned f = far; f != 0; f &= f - 1)
+        id_at[std::countr_zero(f)] = number_of(slot_at[std::countr_zero(f)]);
+      id = _mm512_load_si512(id_at);
+    }
+    id = _mm512_mask_expand_epi32(
+        id, fresh, _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(active)), lane));
+    const auto repeat_of_fresh = static_cast<__mmask16>(repeat & ~seen);
+    if (repeat_of_fresh != 0) {
+      // The lowest earlier lane with the same slot: 31 - lzcnt(c & -c).
+      const __m512i lowest =
+          _mm512_and_si512(same_slot, _mm512_sub_epi32(_mm512_setzero_si512(), same_slot));
+      const __m512i first = _mm512_sub_epi32(_mm512_set1_epi32(31), _mm512_lzcnt_epi32(lowest));
+      id = _mm512_mask_permutexvar_epi32(id, repeat_of_fresh, first, id);
+    }
+
+    const auto listed = static_cast<__mmask16>(empty & first_in_block);
+    const auto entered = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(listed)));
+    _mm512_mask_storeu_epi32(touched_blocks + touched, static_cast<__mmask16>((1u << entered) - 1u),
+                             _mm512_maskz_compress_epi32(listed, block));
+    touched += entered;
+    _mm512_mask_storeu_epi32(slot_of_id + active, static_cast<__mmask16>((1u << entering) - 1u),
+                             _mm512_maskz_compress_epi32(fresh, s));
+    if (fresh != 0) {
+      // A new voxel's home is free unless live, or an earlier new voxel of the group has the
+      // same home.
+      const __m512i word_at = _mm512_srli_epi32(home, 6);
+      const __m512i w_lo =
+          _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(fresh),
+                                      _mm512_castsi512_si256(word_at), live, 8);
+      const __m512i w_hi =
+          _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(fresh >> 8),
+                                      _mm512_extracti64x4_epi64(word_at, 1), live, 8);
+      const __m512i bit_at = _mm512_and_si512(home, _mm512_set1_epi32(63));
+      const auto taken = static_cast<__mmask16>(
+          _mm512_test_epi64_mask(
+              w_lo, _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_castsi512_si256(bit_at)))) |
+          static_cast<unsigned>(_mm512_test_epi64_mask(
+              w_hi,
+              _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(bit_at, 1)))))
+              << 8);
+      const __mmask16 shared = _mm512_mask_test_epi32_mask(
+          fresh, _mm512_conflict_epi32(home), _mm512_set1_epi32(static_cast<int>(fresh)));
+      auto at_home = static_cast<unsigned>(fresh & ~taken & ~shared);
+      alignas(64) std::uint32_t home_at[16];
+      _mm512_store_si512(slot_at, s);
+      _mm512_store_si512(id_at, id);
+      _mm512_store_si512(home_at, home);
+      // In lane order, which is number order, each new voxel's entry placed as the scalar
+      // numbering would place it: at its home, or probed for. A probe may end at a later
+      // voxel's home, which that voxel then probes past.
+      for (unsigned f = fresh; f != 0; f &= f - 1) {
+        const int l = std::countr_zero(f);
+        const std::uint32_t slot = slot_at[l];
+        const std::uint32_t number = id_at[l];
+        masks[block_of(slot)] |= Mask{1} << local_of(slot);
+        std::uint32_t p = home_at[l];
+        if ((at_home >> l & 1u) == 0) [[unlikely]] {
+          p = free_entry(slot);
+          at_home &= ~static_cast<unsigned>(
+              _mm512_cmpeq_epi32_mask(home, _mm512_set1_epi32(static_cast<int>(p))));
+        }
+        table[p] = id_entry(slot, number);
+        const std::uint64_t word = live[p >> 6];
+        dirty[dirty_count] = p >> 6;
+        dirty_count += word == 0;
+        live[p >> 6] = word | std::uint64_t{1} << (p & 63);
+      }
+    }
+    active += entering;
+    const __m512i out = _mm512_permutexvar_epi32(unweave, id);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + k), _mm512_castsi512_si256(out));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + h + k),
+                        _mm512_extracti64x4_epi64(out, 1));
+  }
+  active_count_ = active;
+  touched_count_ = touched;
+  id_dirty_count_ = dirty_count;
+  return k_end;
+#else
+  (void)slots;
+  (void)n;
+  (void)drops;
+  return 0;
+#endif
+}
+
 void BlockStore::reset_frame() {
   // Blocks stay allocated: the next cycle of a static cell hits the same blocks again, and
   // blocks without persistent fields are reclaimed when the pool runs dry (allocate_block).
   for (std::size_t i = 0; i < touched_count_; ++i) active_mask_[touched_[i]] = 0;
   touched_count_ = 0;
+  for (std::size_t i = 0; i < id_dirty_count_; ++i) id_live_[id_dirty_[i]] = 0;
+  id_dirty_count_ = 0;
   active_count_ = 0;
 }
 

@@ -1,10 +1,19 @@
 // Voxel storage that follows occupied space.
 //
 // Persistent fields live in fixed-size blocks (4^3 voxels, structure of arrays) taken from a pool
-// sized at build and found through a two-level index, so memory grows with occupied space, not
-// with n^3. Frame fields live in the *active set*: the voxels a cycle touched, numbered in the
-// order they were first touched, each frame field one dense array over those numbers. A block
-// keeps, per voxel, that number (valid while the voxel's bit in the block's active mask is set).
+// sized at build and found through an index over block coordinates, so memory grows with
+// occupied space, not with n^3. Frame fields live in the *active set*: the voxels a cycle
+// touched, numbered in the order they were first touched, each frame field one dense array over
+// those numbers. A voxel's number is kept while the voxel's bit in its block's active mask is
+// set.
+//
+// Two layouts for each, chosen at build. The index: grids of up to 256^3 voxels directly (per
+// superblock of 16^3 blocks, a table of their blocks: at most 1 MiB), larger ones by hash. The
+// numbers: a table of 64 per block, or a hash table over slots, whichever reserves less for the
+// capacities asked. The direct layouts never probe; the hashed ones cost a few bytes per block
+// or per active voxel whatever the blocks' fill. That matters for a sparse surface at fine
+// resolution, which fills 1-2 voxels of a block: there, a table of 64 numbers per block or a
+// superblock table per neighbourhood costs hundreds of bytes per occupied voxel.
 //
 // Why frame fields are dense and not per block: a depth camera's surface fills a few voxels of
 // each block (7.8 % of a 4^3 block on the benchmark cloud), so per-block frame columns put every
@@ -46,9 +55,17 @@ struct ColumnSpec {
   bool reset_on_touch = false;
 };
 
+/// How the active set keeps each voxel's number: a table of 64 per block (direct: no probing,
+/// 256 bytes per block), or a hash table of slots (a few bytes per active voxel, whatever the
+/// blocks' fill). By default the one that reserves less memory for the capacities asked: a
+/// dense region (a ray traversal's free space, a coarse grid) gets the direct table, a sparse
+/// surface at fine resolution the hashed one.
+enum class NumberLayout : std::uint8_t { smallest, direct, hashed };
+
 struct StoreCapacity {
   std::size_t blocks = 8192;           // blocks of 4^3 voxels in the pool
   std::size_t active_voxels = 131072;  // voxels one cycle may touch
+  NumberLayout numbers = NumberLayout::smallest;
 };
 
 class BlockStore {
@@ -56,8 +73,15 @@ class BlockStore {
   static constexpr int kEdgeBits = 2;
   static constexpr int kEdge = 1 << kEdgeBits;
   static constexpr int kVoxels = kEdge * kEdge * kEdge;  // 64: a block's active mask is one word
-  static constexpr int kSuperBits = 4;                   // index upper level: 16^3 blocks per entry
   static constexpr std::uint32_t kNone = 0xffffffffu;
+  static constexpr int kSuperBits = 4;  // the direct index's upper level: 16^3 blocks per entry
+  // The index's key: block coordinates, 10 bits each (at most 4096 / 4 blocks per axis).
+  static constexpr int kKeyBits = 10;
+  static constexpr std::uint32_t block_key(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
+    return bx | by << kKeyBits | bz << (2 * kKeyBits);
+  }
+  // Fibonacci hashing: the key times 2^32 / golden ratio, its top bits the home entry.
+  static constexpr std::uint32_t kKeyMix = 0x9e3779b1u;
 
   using Mask = std::uint64_t;
 
@@ -118,20 +142,62 @@ class BlockStore {
   bool needs_room(std::size_t blocks) const {
     const bool short_of_blocks = free_count_ < blocks;
     const bool short_of_supers =
-        super_free_count_ < blocks && super_free_.size() < super_of_.size();
+        direct_index_ && super_free_count_ < blocks && super_free_.size() < super_of_.size();
     return (short_of_blocks || short_of_supers) && !has_persistent_;
   }
   /// The block at those coordinates, or kNone (never allocates; safe to call from several
   /// threads while nothing allocates).
   std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
-    return index().find(bx, by, bz);
+    return direct_index_ ? direct_index().find(bx, by, bz) : index().find(bx, by, bz);
   }
+  /// find_near()'s answer for a block whose entry lies further from its home position.
+  static constexpr std::uint32_t kFar = kNone - 1;
   /// The index as plain pointers, for loops that look up many blocks: the compiler cannot tell
   /// the tables from the uint32 arrays such a loop writes, and would reload them per voxel.
+  ///
+  /// Open addressing with linear probing over packed block coordinates (10 bits each: n <= 4096),
+  /// at most a quarter full.
   struct Index {
+    const std::uint64_t* entries;  // a key in the low word, its block in the high word
+    std::uint32_t mask;            // entries - 1
+    int shift;                     // 32 - log2(entries)
+    std::uint32_t home(std::uint32_t key) const { return (key * kKeyMix) >> shift; }
+    /// The block, kNone when absent, or kFar when neither the home entry nor the one after it
+    /// decides: without a branch, so that a loop of lookups vectorises into gathers (the table
+    /// has fewer than 2^31 entries: signed 32-bit offsets).
+    std::uint32_t find_near(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+      const std::uint32_t key = block_key(bx, by, bz);
+      const auto h0 = static_cast<std::int32_t>(home(key));
+      const auto h1 = static_cast<std::int32_t>((static_cast<std::uint32_t>(h0) + 1) & mask);
+      const std::uint64_t e0 = entries[h0], e1 = entries[h1];
+      const auto k0 = static_cast<std::uint32_t>(e0), k1 = static_cast<std::uint32_t>(e1);
+      const auto b0 = static_cast<std::uint32_t>(e0 >> 32),
+                 b1 = static_cast<std::uint32_t>(e1 >> 32);
+      // Linear probing leaves no empty entry between a key's home and the key.
+      const std::uint32_t other = k0 == kNone || k1 == kNone ? kNone : kFar;
+      return k0 == key ? b0 : k1 == key ? b1 : other;
+    }
+    std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+      const std::uint32_t key = block_key(bx, by, bz);
+      for (std::uint32_t p = home(key);; p = (p + 1) & mask) {
+        const auto k = static_cast<std::uint32_t>(entries[p]);
+        if (k == key) return static_cast<std::uint32_t>(entries[p] >> 32);
+        if (k == kNone) return kNone;
+      }
+    }
+  };
+  /// The hashed index (grids of more than 256^3 voxels).
+  Index index() const { return {block_entries_.get(), key_mask_, key_shift_}; }
+  /// Grids of up to 256^3 voxels are indexed directly instead: per superblock of 16^3 blocks, a
+  /// table of their blocks (at most 64 tables, 1 MiB), found without probing.
+  bool has_direct_index() const { return direct_index_; }
+  struct DirectIndex {
     const std::uint32_t* super_of;
     const std::uint32_t* super_blocks;
     std::uint32_t super_dim;
+    std::uint32_t find_near(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+      return find(bx, by, bz);
+    }
     std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
       // Both levels at signed 32-bit offsets, so that a loop of lookups vectorises into gathers
       // of 16: the upper level has at most (4096 / 64)^3 entries, the lower fewer than 2^31 (see
@@ -147,7 +213,7 @@ class BlockStore {
       return s == kNone ? kNone : b;
     }
   };
-  Index index() const { return {super_of_.data(), super_blocks_.data(), super_dim_}; }
+  DirectIndex direct_index() const { return {super_of_.data(), super_blocks_.data(), super_dim_}; }
   std::array<std::uint32_t, 3> block_coords(std::uint32_t block) const { return coords_[block]; }
   std::span<const std::uint32_t> live_blocks() const { return {live_.get(), live_count_}; }
 
@@ -165,21 +231,26 @@ class BlockStore {
   std::size_t touch_bits(std::uint32_t block, Mask bits, std::uint32_t* out) {
     const Mask before = active_mask_[block];
     Mask mask = before;  // in a register while the block's voxels are numbered
-    std::uint32_t* ids = active_id_.get() + std::size_t{block} * kVoxels;
     std::size_t full = 0;
     for (; bits != 0; bits &= bits - 1) {
       const auto local = static_cast<std::uint32_t>(std::countr_zero(bits));
       const Mask bit = Mask{1} << local;
+      const std::uint32_t slot = slot_of(block, local);
       std::uint32_t id;
       if ((mask & bit) != 0) {
-        id = ids[local];
+        id = number_of(slot);
       } else if (active_count_ == capacity_.active_voxels) {
         id = kNone;
         ++full;
       } else {
-        id = static_cast<std::uint32_t>(active_count_++);
-        ids[local] = id;
-        active_slot_[id] = slot_of(block, local);
+        id = static_cast<std::uint32_t>(active_count_);
+        if (direct_ids_) {
+          active_id_[slot] = id;
+        } else {
+          enter(slot, id);
+        }
+        active_slot_[id] = slot;
+        ++active_count_;
         mask |= bit;
       }
       *out++ = id;
@@ -204,12 +275,15 @@ class BlockStore {
   static constexpr std::size_t kTouchGroup = 1024;
   static constexpr std::size_t kTouchAhead = 16;
   void touch_all(std::uint32_t* slots, std::size_t n) {
-    if (any_none(slots, n)) {
-      touch_run<true>(slots, n);
+    const bool drops = any_none(slots, n);
+    if (direct_ids_) {
+      drops ? touch_run<true, true>(slots, n) : touch_run<false, true>(slots, n);
     } else {
-      touch_run<false>(slots, n);
+      drops ? touch_run<true, false>(slots, n) : touch_run<false, false>(slots, n);
     }
   }
+  /// Whether the numbers are kept in a table per block (NumberLayout::direct).
+  bool direct_numbers() const { return direct_ids_; }
   /// Whether any of v[0, n) is kNone (the largest value: a maximum that vectorises).
   static bool any_none(const std::uint32_t* v, std::size_t n) {
     std::uint32_t top = 0;
@@ -221,7 +295,7 @@ class BlockStore {
   }
   /// The number of an active voxel (only meaningful when is_active()).
   std::uint32_t active_id(std::uint32_t block, std::uint32_t local) const {
-    return active_id_[std::size_t{block} * kVoxels + local];
+    return number_of(slot_of(block, local));
   }
   std::size_t active_count() const { return active_count_; }
   /// Slot (block, local) of each active voxel, in the order they were first touched.
@@ -271,28 +345,91 @@ class BlockStore {
     return (((bz & m) << kSuperBits | (by & m)) << kSuperBits) | (bx & m);
   }
   std::uint32_t allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz);
+  // The hashed index's entry of a key removed.
+  void unindex(std::uint32_t key);
   // The first slot of touch_all's scratch block (the one after the pool), where dropped points
   // (kNone, above every slot) are numbered.
   std::uint32_t scratch_slot() const {
     return slot_of(static_cast<std::uint32_t>(capacity_.blocks), 0);
   }
 
-  // touch_all(); kDrops: some slots are kNone.
-  template <bool kDrops>
+  // --- the numbers' table: slot -> number, open addressing with linear probing ------------
+  // An entry holds a slot in its low word and a number in its high word. A bit per entry says
+  // it was written this cycle (live); reset_frame() clears the words of those bits that were
+  // set, so the entries themselves need no clearing. A voxel entering takes the first entry
+  // from its home on that is not live or holds its slot (an entry of an earlier cycle). An
+  // active voxel's entry is then the first holding its slot from its home on: the entries
+  // before it were live, of other slots, when it was written, and stay so for the cycle.
+  //
+  // A slot's home is its local index inside its block's window of 64 entries (one word of live
+  // bits); a block's window is the block times an odd number, modulo the windows, so the blocks
+  // numbered below the window count (a dense region's, or all of a small pool's) never share.
+  static constexpr std::uint32_t kWindowMix = 0x9e3779b1u;
+  std::uint32_t id_home(std::uint32_t slot) const {
+    constexpr std::uint32_t local = kVoxels - 1;
+    return ((slot & ~local) * kWindowMix | (slot & local)) & id_mask_;
+  }
+  static std::uint64_t id_entry(std::uint32_t slot, std::uint32_t id) {
+    return std::uint64_t{id} << 32 | slot;
+  }
+  bool is_live(std::uint32_t p) const { return (id_live_[p >> 6] >> (p & 63) & 1u) != 0; }
+  // Marks entry p written this cycle.
+  void set_live(std::uint32_t p) {
+    const std::uint64_t word = id_live_[p >> 6];
+    if (word == 0) id_dirty_[id_dirty_count_++] = p >> 6;
+    id_live_[p >> 6] = word | std::uint64_t{1} << (p & 63);
+  }
+  // The entry of an active voxel (for another slot: its home, after a whole turn of the table).
+  std::uint32_t entry_of(std::uint32_t slot) const {
+    std::uint32_t p = id_home(slot);
+    for (std::uint32_t turn = 0; turn <= id_mask_; ++turn, p = (p + 1) & id_mask_) {
+      if (static_cast<std::uint32_t>(id_table_[p]) == slot) return p;
+    }
+    return p;
+  }
+  // The number of an active voxel; kNone for a slot the table does not hold.
+  std::uint32_t number_of(std::uint32_t slot) const {
+    if (direct_ids_) return active_id_[slot];
+    const std::uint64_t e = id_table_[entry_of(slot)];
+    return static_cast<std::uint32_t>(e) == slot ? static_cast<std::uint32_t>(e >> 32) : kNone;
+  }
+  // The entry a voxel entering the active set takes (fewer than half the entries are live).
+  std::uint32_t free_entry(std::uint32_t slot) const {
+    std::uint32_t p = id_home(slot);
+    for (std::uint32_t turn = 0; turn < id_mask_; ++turn, p = (p + 1) & id_mask_) {
+      if (!is_live(p) || static_cast<std::uint32_t>(id_table_[p]) == slot) break;
+    }
+    return p;
+  }
+  // Numbers a voxel entering the active set: its entry written and marked live, its slot listed.
+  void enter(std::uint32_t slot, std::uint32_t id) {
+    const std::uint32_t p = free_entry(slot);
+    id_table_[p] = id_entry(slot, id);
+    set_live(p);
+  }
+
+  // touch_all(); kDrops: some slots are kNone; kDirect: the numbers in a table per block.
+  template <bool kDrops, bool kDirect>
   void touch_run(std::uint32_t* slots, std::size_t n) {
     const std::size_t h = (n + 1) / 2;
     // The first pairs (entry k, entry h + k) 16 entries at a time where the CPU allows, the rest
     // one entry at a time: the same numbers either way.
-    const std::size_t k0 = touch_pairs(slots, n, kDrops);
+    const std::size_t k0 =
+        kDirect ? touch_pairs_direct(slots, n, kDrops) : touch_pairs(slots, n, kDrops);
     // Counters in locals: stored through the tables' pointers they would be reloaded per voxel.
     std::size_t active = active_count_, touched = touched_count_;
     Mask* masks = active_mask_.data();
-    std::uint32_t* ids = active_id_.get();
+    std::uint64_t* table = id_table_.get();
     std::uint32_t* slot_of_id = active_slot_.get();
     std::uint32_t* touched_blocks = touched_.get();
     const std::uint32_t scratch = scratch_slot();
     const std::size_t spare_id = capacity_.active_voxels;
-    const auto step = [&](std::size_t k, std::size_t end) {
+    std::uint64_t* live = id_live_.get();
+    std::uint32_t* dirty = id_dirty_.get();
+    std::size_t dirty_count = id_dirty_count_;
+    std::uint32_t* ids = active_id_.get();
+    // The direct table: a voxel's number at its slot.
+    const auto step_direct = [&](std::size_t k, std::size_t end) {
       // The id table is large and visited out of order: fetch a few voxels ahead (a prefetch
       // never faults, so the look-ahead needs no bounds check beyond the array's).
       if (k + kTouchAhead < end) __builtin_prefetch(ids + slots[k + kTouchAhead], 1);
@@ -317,16 +454,66 @@ class BlockStore {
       active += !seen;
       slots[k] = id;
     };
+    // The hashed table.
+    const auto step_hashed = [&](std::size_t k, std::size_t end) {
+      // The table is large and visited out of order: fetch a few voxels ahead (a prefetch never
+      // faults, and every home lies inside the table).
+      if (k + kTouchAhead < end) __builtin_prefetch(table + id_home(slots[k + kTouchAhead]), 1);
+      // A dropped point (kNone) goes to the scratch block: every voxel of it seen, so it changes
+      // nothing and comes out kNone, without a branch (a camera's invalid pixels follow no
+      // pattern).
+      const std::uint32_t slot = kDrops ? std::min(slots[k], scratch) : slots[k];
+      const bool drop = kDrops && slot == scratch;
+      const std::uint32_t block = block_of(slot);
+      const Mask bit = Mask{1} << local_of(slot);
+      const Mask mask = masks[block];
+      const bool seen = (mask & bit) != 0;
+      // Mostly the home entry decides: it holds a seen voxel's number, or is free for a new
+      // one. Selected by masks, not branches: whether a voxel was seen follows no pattern.
+      std::uint32_t p = id_home(slot);
+      std::uint64_t e = table[p];
+      const auto key = static_cast<std::uint32_t>(e);
+      if (seen ? key != slot && !drop : is_live(p) && key != slot) [[unlikely]] {
+        p = seen ? entry_of(slot) : free_entry(slot);
+        e = table[p];
+      }
+      const std::uint32_t id = drop   ? kNone
+                               : seen ? static_cast<std::uint32_t>(e >> 32)
+                                      : static_cast<std::uint32_t>(active);
+      touched_blocks[touched] = block;
+      touched += mask == 0;
+      masks[block] = mask | bit;
+      table[p] = seen ? e : id_entry(slot, id);
+      const std::uint64_t word = live[p >> 6];
+      dirty[dirty_count] = p >> 6;
+      dirty_count += !seen && word == 0;
+      live[p >> 6] = word | (seen ? 0 : std::uint64_t{1} << (p & 63));
+      // A seen voxel's entry holds its slot already (a dropped point's would be out of range):
+      // with drops, it writes the spare entry instead.
+      slot_of_id[kDrops && seen ? spare_id : id] = slot;
+      active += !seen;
+      slots[k] = id;
+    };
+    const auto step = [&](std::size_t k, std::size_t end) {
+      if constexpr (kDirect) {
+        step_direct(k, end);
+      } else {
+        step_hashed(k, end);
+      }
+    };
     for (std::size_t k = k0; k < h; ++k) {
       step(k, h);
       if (h + k < n) step(h + k, n);
     }
     active_count_ = active;
     touched_count_ = touched;
+    id_dirty_count_ = dirty_count;
   }
   /// touch_run()'s pairs k < k0 (the returned k0, a multiple of 8 with h + k0 <= n), numbered
   /// in the same order, 16 entries at a time with AVX-512 (0 without it).
   std::size_t touch_pairs(std::uint32_t* slots, std::size_t n, bool drops);
+  std::size_t touch_pairs_direct(std::uint32_t* slots, std::size_t n, bool drops);
+  std::size_t touch_word_direct(std::uint32_t block, Mask bits, std::uint32_t* out);
   void release(std::uint32_t block);
   void reclaim();
 
@@ -351,25 +538,36 @@ class BlockStore {
   std::vector<std::size_t> touch_reset_;  // the reset-on-touch columns
   std::vector<bool> zero_reset_;          // per column: its reset value is all zero bytes
 
-  // Two-level index: per superblock, a table of 16^3 block ids.
+  // The hashed block index (see Index).
+  std::unique_ptr<std::uint64_t[]> block_entries_;
+  // The direct index: per superblock, a table of 16^3 block ids.
+  bool direct_index_ = false;
   std::uint32_t super_dim_ = 0;
   std::vector<std::uint32_t> super_of_;
   std::vector<std::uint32_t> super_blocks_;
   std::vector<std::uint32_t> super_live_;
   std::vector<std::uint32_t> super_free_;
   std::size_t super_free_count_ = 0;
+  std::vector<std::uint32_t> super_slot_of_block_;
+  std::uint32_t key_mask_ = 0;
+  int key_shift_ = 0;
 
   std::vector<std::uint32_t> free_;  // a stack: lowest ids first
   std::size_t free_count_ = 0;
   std::vector<std::array<std::uint32_t, 3>> coords_;
-  std::vector<std::uint32_t> super_slot_of_block_;
   std::unique_ptr<std::uint32_t[]> live_;
   std::vector<std::uint32_t> live_pos_;
   std::size_t live_count_ = 0;
 
   // The active set.
   std::vector<Mask> active_mask_;
-  std::unique_ptr<std::uint32_t[]> active_id_;  // per block voxel: its number while active
+  bool direct_ids_ = false;
+  std::unique_ptr<std::uint32_t[]> active_id_;  // direct: per block voxel, its number while active
+  std::unique_ptr<std::uint64_t[]> id_table_;   // hashed: the numbers' table (see id_home)
+  std::uint32_t id_mask_ = 0;                   // its entries - 1
+  std::unique_ptr<std::uint64_t[]> id_live_;    // a bit per entry: written this cycle
+  std::unique_ptr<std::uint32_t[]> id_dirty_;   // the words of id_live_ not zero
+  std::size_t id_dirty_count_ = 0;
   std::unique_ptr<std::uint32_t[]> active_slot_;
   std::size_t active_count_ = 0;
   std::unique_ptr<std::uint32_t[]> touched_;

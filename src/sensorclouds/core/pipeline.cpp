@@ -126,8 +126,10 @@ std::uint32_t local_index(std::int32_t x, std::int32_t y, std::int32_t z) {
   return static_cast<std::uint32_t>((x & m) | (y & m) << e | (z & m) << (2 * e));
 }
 
-// A wide insert's marker for a voxel whose block was not found by the parallel pass.
+// A wide insert's marker for a voxel whose block was not found by the parallel pass, and
+// find_slots()'s, while it runs, for one whose block needs probing for.
 constexpr std::uint32_t kMissing = BlockStore::kNone - 1;
+constexpr std::uint32_t kProbe = BlockStore::kNone - 2;
 
 // Entries [begin, end): each voxel's slot where its block exists (read-only, so several threads
 // may run it at once), kMissing where not, kNone for dropped points (counted).
@@ -135,15 +137,15 @@ constexpr std::uint32_t kMissing = BlockStore::kNone - 1;
 // Without a branch per point, so that it vectorises where gathers exist: a dropped point (a
 // negative x, y or z) is looked up at voxel (0, 0, 0) and its slot then masked to kNone; the
 // drops are counted in a second pass over the range, run only when there were any.
-std::size_t find_slots(const BlockStore& store, Staging& st, std::size_t begin, std::size_t end,
-                       InsertCounts& counts) {
+template <class Index>
+std::size_t find_slots_with(const Index index, Staging& st, std::size_t begin, std::size_t end,
+                            InsertCounts& counts) {
   constexpr int e = BlockStore::kEdgeBits;
-  const BlockStore::Index index = store.index();
   const std::int32_t* const ix = st.ix.data();
   const std::int32_t* const iy = st.iy.data();
   const std::int32_t* const iz = st.iz.data();
   std::uint32_t* const ids = st.ids.data();
-  std::uint32_t missing = 0;
+  std::uint32_t missing = 0, far = 0;
   std::int32_t any_dropped = 0;
 #pragma GCC ivdep
   for (std::size_t k = begin; k < end; ++k) {
@@ -152,15 +154,29 @@ std::size_t find_slots(const BlockStore& store, Staging& st, std::size_t begin, 
     const auto x = static_cast<std::uint32_t>(ix[k] & ~bad);
     const auto y = static_cast<std::uint32_t>(iy[k] & ~bad);
     const auto z = static_cast<std::uint32_t>(iz[k] & ~bad);
-    const std::uint32_t b = index.find(x >> e, y >> e, z >> e);
+    const std::uint32_t b = index.find_near(x >> e, y >> e, z >> e);
     const std::uint32_t found =
-        b == BlockStore::kNone ? kMissing
-                               : BlockStore::slot_of(b, local_index(static_cast<std::int32_t>(x),
-                                                                    static_cast<std::int32_t>(y),
-                                                                    static_cast<std::int32_t>(z)));
+        b == BlockStore::kNone  ? kMissing
+        : b == BlockStore::kFar ? kProbe
+                                : BlockStore::slot_of(b, local_index(static_cast<std::int32_t>(x),
+                                                                     static_cast<std::int32_t>(y),
+                                                                     static_cast<std::int32_t>(z)));
     const bool absent = bad == 0 && b == BlockStore::kNone;
     missing += absent ? 1u : 0u;
     ids[k] = bad != 0 ? BlockStore::kNone : found;
+  }
+  for (std::size_t k = begin; k < end; ++k) far += ids[k] == kProbe ? 1u : 0u;
+  if (far != 0) {
+    // The few blocks whose index entries lie beyond the two entries looked at: probed.
+    for (std::size_t k = begin; k < end; ++k) {
+      if (ids[k] != kProbe) continue;
+      const std::int32_t x = ix[k], y = iy[k], z = iz[k];
+      const std::uint32_t b =
+          index.find(static_cast<std::uint32_t>(x >> e), static_cast<std::uint32_t>(y >> e),
+                     static_cast<std::uint32_t>(z >> e));
+      missing += b == BlockStore::kNone ? 1u : 0u;
+      ids[k] = b == BlockStore::kNone ? kMissing : BlockStore::slot_of(b, local_index(x, y, z));
+    }
   }
   if (any_dropped != 0) {
     // Counted without a branch per point (invalid pixels follow no pattern): a point is dropped
@@ -176,6 +192,12 @@ std::size_t find_slots(const BlockStore& store, Staging& st, std::size_t begin, 
     counts.out_of_grid += dropped - non_finite - not_placed;
   }
   return missing;
+}
+
+std::size_t find_slots(const BlockStore& store, Staging& st, std::size_t begin, std::size_t end,
+                       InsertCounts& counts) {
+  return store.has_direct_index() ? find_slots_with(store.direct_index(), st, begin, end, counts)
+                                  : find_slots_with(store.index(), st, begin, end, counts);
 }
 
 // Serially, after find_slots(): the missing blocks allocated (all lookups redone when making
@@ -894,7 +916,10 @@ std::string Pipeline::describe() const {
   }
   s << "memory: " << store_->block_capacity() << " blocks of " << BlockStore::kVoxels << " voxels ("
     << store_->block_bytes() << " B of persistent fields each), active set of "
-    << store_->active_capacity() << " voxels; model " << mib(model_bytes()) << " MiB reserved\n";
+    << store_->active_capacity() << " voxels; blocks indexed "
+    << (store_->has_direct_index() ? "directly" : "by hash") << ", voxels numbered "
+    << (store_->direct_numbers() ? "in a table per block" : "in a hash table") << "; model "
+    << mib(model_bytes()) << " MiB reserved\n";
   return s.str();
 }
 
