@@ -22,6 +22,106 @@ void fill(std::byte* base, const ColumnSpec& c, std::size_t count) {
     std::memcpy(base + i * c.element_bytes, c.reset_value.data(), c.element_bytes);
 }
 
+#if defined(__AVX512F__) && defined(__AVX512CD__)
+// Sixteen entries of touch_all in touch_run's order (entry k, entry h + k, entry k + 1, ...),
+// and what their blocks' masks say of them.
+struct PairGroup {
+  __m512i slot, block, local, same_slot;
+  __mmask16 seen;            // the voxel was active before the group
+  __mmask16 empty;           // its block had no active voxel
+  __mmask16 repeat;          // an earlier lane has the same slot
+  __mmask16 first_in_block;  // no earlier lane has the same block
+  __mmask16 fresh;           // the first entry of a voxel new to the active set
+  std::uint32_t entering;    // how many are
+};
+
+PairGroup load_pairs(const std::uint32_t* slots, std::size_t k, std::size_t h, bool drops,
+                     std::uint32_t scratch_first, const BlockStore::Mask* masks) {
+  const __m512i weave = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+  const __m512i one = _mm512_set1_epi64(1);
+  PairGroup g;
+  const __m512i a =
+      _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + k)));
+  const __m512i b =
+      _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + h + k)));
+  g.slot = _mm512_permutex2var_epi32(a, weave, b);
+  // A dropped point (kNone) counts as a voxel of the scratch block: seen, numbered kNone.
+  if (drops) g.slot = _mm512_min_epu32(g.slot, _mm512_set1_epi32(static_cast<int>(scratch_first)));
+  g.block = _mm512_srli_epi32(g.slot, 3 * BlockStore::kEdgeBits);  // slot / kVoxels
+  g.local = _mm512_and_si512(g.slot, _mm512_set1_epi32(BlockStore::kVoxels - 1));
+  const __m512i mask_lo = _mm512_i32gather_epi64(_mm512_castsi512_si256(g.block), masks, 8);
+  const __m512i mask_hi = _mm512_i32gather_epi64(_mm512_extracti64x4_epi64(g.block, 1), masks, 8);
+  const __m512i bit_lo =
+      _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_castsi512_si256(g.local)));
+  const __m512i bit_hi =
+      _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(g.local, 1)));
+  g.seen = static_cast<__mmask16>(_mm512_test_epi64_mask(mask_lo, bit_lo) |
+                                  static_cast<unsigned>(_mm512_test_epi64_mask(mask_hi, bit_hi))
+                                      << 8);
+  g.empty = static_cast<__mmask16>(
+      _mm512_testn_epi64_mask(mask_lo, mask_lo) |
+      static_cast<unsigned>(_mm512_testn_epi64_mask(mask_hi, mask_hi)) << 8);
+  g.same_slot = _mm512_conflict_epi32(g.slot);
+  g.repeat = _mm512_test_epi32_mask(g.same_slot, g.same_slot);
+  const __m512i same_block = _mm512_conflict_epi32(g.block);
+  g.first_in_block = _mm512_testn_epi32_mask(same_block, same_block);
+  g.fresh = static_cast<__mmask16>(~g.seen & ~g.repeat);
+  g.entering = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(g.fresh)));
+  return g;
+}
+
+// The group's new voxels numbered from `active` in lane order, and its repeats of them given
+// the first entry's number; `id` holds the seen voxels' numbers.
+__m512i number_new(const PairGroup& g, __m512i id, std::uint32_t active) {
+  const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  id = _mm512_mask_expand_epi32(id, g.fresh,
+                                _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(active)), lane));
+  const auto repeat_of_fresh = static_cast<__mmask16>(g.repeat & ~g.seen);
+  if (repeat_of_fresh != 0) {
+    // The lowest earlier lane with the same slot: 31 - lzcnt(c & -c).
+    const __m512i lowest =
+        _mm512_and_si512(g.same_slot, _mm512_sub_epi32(_mm512_setzero_si512(), g.same_slot));
+    const __m512i first = _mm512_sub_epi32(_mm512_set1_epi32(31), _mm512_lzcnt_epi32(lowest));
+    id = _mm512_mask_permutexvar_epi32(id, repeat_of_fresh, first, id);
+  }
+  return id;
+}
+
+// The group's blocks touched for the first time listed, its new voxels' slots appended to the
+// slot list (from `active` on).
+void list_pairs(const PairGroup& g, std::uint32_t* touched_blocks, std::size_t& touched,
+                std::uint32_t* slot_of_id, std::uint32_t active) {
+  const auto listed = static_cast<__mmask16>(g.empty & g.first_in_block);
+  const auto entered = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(listed)));
+  _mm512_mask_storeu_epi32(touched_blocks + touched, static_cast<__mmask16>((1u << entered) - 1u),
+                           _mm512_maskz_compress_epi32(listed, g.block));
+  touched += entered;
+  _mm512_mask_storeu_epi32(slot_of_id + active, static_cast<__mmask16>((1u << g.entering) - 1u),
+                           _mm512_maskz_compress_epi32(g.fresh, g.slot));
+}
+
+// The table entries of the slots a few groups on fetched (a prefetch never faults; entries past
+// the group are other slots or out of range): the table is large and visited out of order.
+template <class Address>
+void prefetch_pairs(const std::uint32_t* slots, std::size_t k, std::size_t h, std::size_t k_end,
+                    Address address) {
+  constexpr std::size_t kPairsAhead = 32;
+  if (k + kPairsAhead + 8 > k_end) return;
+  for (const std::size_t e :
+       {k + kPairsAhead, k + kPairsAhead + 7, h + k + kPairsAhead, h + k + kPairsAhead + 7}) {
+    __builtin_prefetch(address(slots[e]), 1);
+  }
+}
+
+// The group's numbers back in its entries' places.
+void store_pairs(__m512i id, std::uint32_t* slots, std::size_t k, std::size_t h) {
+  const __m512i unweave = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
+  const __m512i out = _mm512_permutexvar_epi32(unweave, id);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + k), _mm512_castsi512_si256(out));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + h + k), _mm512_extracti64x4_epi64(out, 1));
+}
+#endif
+
 }  // namespace
 
 void BlockStore::AlignedDelete::operator()(std::byte* p) const {
@@ -358,107 +458,39 @@ std::size_t BlockStore::touch_word_direct(std::uint32_t block, Mask bits, std::u
 
 std::size_t BlockStore::touch_pairs_direct(std::uint32_t* slots, std::size_t n, bool drops) {
 #if defined(__AVX512F__) && defined(__AVX512CD__)
-  // Sixteen entries in touch_run's order (entry k, entry h + k, entry k + 1, ...), each step a
-  // voxel's number as the entries one at a time would give it:
-  //  - a voxel already active before the group (its block's mask, gathered) keeps its number;
-  //  - the first entry of a voxel new to the active set takes the next number, in lane order;
-  //  - a later entry of that voxel in the group takes the first one's number (conflict
-  //    detection finds it);
-  //  - a block is listed as touched at the first entry of the group that falls into it, if its
-  //    mask was empty.
-  // Only the new voxels change the tables: their blocks' masks and their id-table entries are
-  // written one by one (few per group, and several may share a block), their slots appended to
-  // the slot list.
+  // As touch_pairs() numbers them (see there), a seen voxel's number gathered from its block's
+  // table, a new voxel's written there.
   const std::size_t h = (n + 1) / 2;
   const std::size_t k_end = (n - h) / 8 * 8;
   if (k_end == 0) return 0;
-  Mask* const masks = active_mask_.data();
   std::uint32_t* const ids = active_id_.get();
-  std::uint32_t* const slot_of_id = active_slot_.get();
-  std::uint32_t* const touched_blocks = touched_.get();
+  Mask* const masks = active_mask_.data();
   auto active = static_cast<std::uint32_t>(active_count_);
   std::size_t touched = touched_count_;
+  std::uint32_t* const slot_of_id = active_slot_.get();
+  std::uint32_t* const touched_blocks = touched_.get();
   const std::uint32_t scratch_first = scratch_slot();
-  const __m512i scratch = _mm512_set1_epi32(static_cast<int>(scratch_first));
-  const __m512i weave = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
-  const __m512i unweave = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
-  const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-  const __m512i local_mask = _mm512_set1_epi32(kVoxels - 1);
-  const __m512i one = _mm512_set1_epi64(1);
   alignas(64) std::uint32_t slot_at[16], id_at[16];
-  constexpr std::size_t kPairsAhead = 32;
   for (std::size_t k = 0; k < k_end; k += 8) {
-    // The id table is large and visited out of order: the entries a few groups ahead fetched
-    // (a prefetch never faults; entries past the group are other slots or out of range).
-    if (k + kPairsAhead + 8 <= k_end) {
-      for (const std::size_t e :
-           {k + kPairsAhead, k + kPairsAhead + 7, h + k + kPairsAhead, h + k + kPairsAhead + 7}) {
-        __builtin_prefetch(ids + std::min(slots[e], scratch_first), 1);
-      }
-    }
-    const __m512i a =
-        _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + k)));
-    const __m512i b =
-        _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + h + k)));
-    __m512i s = _mm512_permutex2var_epi32(a, weave, b);
-    // A dropped point (kNone) counts as a voxel of the scratch block: seen, numbered kNone.
-    if (drops) s = _mm512_min_epu32(s, scratch);
-    const __m512i block = _mm512_srli_epi32(s, 3 * kEdgeBits);  // slot / kVoxels
-    const __m512i local = _mm512_and_si512(s, local_mask);
-    const __m256i block_lo = _mm512_castsi512_si256(block);
-    const __m256i block_hi = _mm512_extracti64x4_epi64(block, 1);
-    const __m512i mask_lo = _mm512_i32gather_epi64(block_lo, masks, 8);
-    const __m512i mask_hi = _mm512_i32gather_epi64(block_hi, masks, 8);
-    const __m512i bit_lo =
-        _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_castsi512_si256(local)));
-    const __m512i bit_hi =
-        _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(local, 1)));
-    const auto seen =
-        static_cast<__mmask16>(_mm512_test_epi64_mask(mask_lo, bit_lo) |
-                               static_cast<unsigned>(_mm512_test_epi64_mask(mask_hi, bit_hi)) << 8);
-    const auto empty = static_cast<__mmask16>(
-        _mm512_testn_epi64_mask(mask_lo, mask_lo) |
-        static_cast<unsigned>(_mm512_testn_epi64_mask(mask_hi, mask_hi)) << 8);
-    const __m512i same_slot = _mm512_conflict_epi32(s);
-    const __mmask16 repeat = _mm512_test_epi32_mask(same_slot, same_slot);
-    const __m512i same_block = _mm512_conflict_epi32(block);
-    const __mmask16 first_in_block = _mm512_testn_epi32_mask(same_block, same_block);
-    const auto fresh = static_cast<__mmask16>(~seen & ~repeat);
-    const auto entering = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(fresh)));
+    prefetch_pairs(slots, k, h, k_end,
+                   [&](std::uint32_t slot) { return ids + std::min(slot, scratch_first); });
+    const PairGroup g = load_pairs(slots, k, h, drops, scratch_first, masks);
 
-    __m512i id = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), seen, s, ids, 4);
-    id = _mm512_mask_expand_epi32(
-        id, fresh, _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(active)), lane));
-    const auto repeat_of_fresh = static_cast<__mmask16>(repeat & ~seen);
-    if (repeat_of_fresh != 0) {
-      // The lowest earlier lane with the same slot: 31 - lzcnt(c & -c).
-      const __m512i lowest =
-          _mm512_and_si512(same_slot, _mm512_sub_epi32(_mm512_setzero_si512(), same_slot));
-      const __m512i first = _mm512_sub_epi32(_mm512_set1_epi32(31), _mm512_lzcnt_epi32(lowest));
-      id = _mm512_mask_permutexvar_epi32(id, repeat_of_fresh, first, id);
-    }
+    __m512i id = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), g.seen, g.slot, ids, 4);
+    id = number_new(g, id, active);
 
-    const auto listed = static_cast<__mmask16>(empty & first_in_block);
-    const auto entered = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(listed)));
-    _mm512_mask_storeu_epi32(touched_blocks + touched, static_cast<__mmask16>((1u << entered) - 1u),
-                             _mm512_maskz_compress_epi32(listed, block));
-    touched += entered;
-    _mm512_mask_storeu_epi32(slot_of_id + active, static_cast<__mmask16>((1u << entering) - 1u),
-                             _mm512_maskz_compress_epi32(fresh, s));
-    if (fresh != 0) {
-      _mm512_store_si512(slot_at, s);
+    list_pairs(g, touched_blocks, touched, slot_of_id, active);
+    if (g.fresh != 0) {
+      _mm512_store_si512(slot_at, g.slot);
       _mm512_store_si512(id_at, id);
-      for (unsigned f = fresh; f != 0; f &= f - 1) {
+      for (unsigned f = g.fresh; f != 0; f &= f - 1) {
         const std::uint32_t slot = slot_at[std::countr_zero(f)];
         masks[block_of(slot)] |= Mask{1} << local_of(slot);
         ids[slot] = id_at[std::countr_zero(f)];
       }
     }
-    active += entering;
-    const __m512i out = _mm512_permutexvar_epi32(unweave, id);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + k), _mm512_castsi512_si256(out));
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + h + k),
-                        _mm512_extracti64x4_epi64(out, 1));
+    active += g.entering;
+    store_pairs(id, slots, k, h);
   }
   active_count_ = active;
   touched_count_ = touched;
@@ -501,61 +533,23 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
   std::size_t touched = touched_count_;
   const std::uint32_t scratch_first = scratch_slot();
   const __m512i scratch = _mm512_set1_epi32(static_cast<int>(scratch_first));
-  const __m512i weave = _mm512_setr_epi32(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
-  const __m512i unweave = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15);
-  const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   const __m512i local_mask = _mm512_set1_epi32(kVoxels - 1);
   const __m512i one = _mm512_set1_epi64(1);
   const __m512i window_mix = _mm512_set1_epi32(static_cast<int>(kWindowMix));
   const __m512i id_mask = _mm512_set1_epi32(static_cast<int>(id_mask_));
   const __m512i none = _mm512_set1_epi32(-1);
   alignas(64) std::uint32_t slot_at[16], id_at[16];
-  constexpr std::size_t kPairsAhead = 32;
   for (std::size_t k = 0; k < k_end; k += 8) {
-    // The table is large and visited out of order: the entries a few groups ahead fetched
-    // (a prefetch never faults, and every home lies inside the table).
-    if (k + kPairsAhead + 8 <= k_end) {
-      for (const std::size_t e :
-           {k + kPairsAhead, k + kPairsAhead + 7, h + k + kPairsAhead, h + k + kPairsAhead + 7}) {
-        __builtin_prefetch(table + id_home(slots[e]), 1);
-      }
-    }
-    const __m512i a =
-        _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + k)));
-    const __m512i b =
-        _mm512_castsi256_si512(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(slots + h + k)));
-    __m512i s = _mm512_permutex2var_epi32(a, weave, b);
-    // A dropped point (kNone) counts as a voxel of the scratch block: seen, numbered kNone.
-    if (drops) s = _mm512_min_epu32(s, scratch);
-    const __m512i block = _mm512_srli_epi32(s, 3 * kEdgeBits);  // slot / kVoxels
-    const __m512i local = _mm512_and_si512(s, local_mask);
-    const __m256i block_lo = _mm512_castsi512_si256(block);
-    const __m256i block_hi = _mm512_extracti64x4_epi64(block, 1);
-    const __m512i mask_lo = _mm512_i32gather_epi64(block_lo, masks, 8);
-    const __m512i mask_hi = _mm512_i32gather_epi64(block_hi, masks, 8);
-    const __m512i bit_lo =
-        _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_castsi512_si256(local)));
-    const __m512i bit_hi =
-        _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(local, 1)));
-    const auto seen =
-        static_cast<__mmask16>(_mm512_test_epi64_mask(mask_lo, bit_lo) |
-                               static_cast<unsigned>(_mm512_test_epi64_mask(mask_hi, bit_hi)) << 8);
-    const auto empty = static_cast<__mmask16>(
-        _mm512_testn_epi64_mask(mask_lo, mask_lo) |
-        static_cast<unsigned>(_mm512_testn_epi64_mask(mask_hi, mask_hi)) << 8);
-    const __m512i same_slot = _mm512_conflict_epi32(s);
-    const __mmask16 repeat = _mm512_test_epi32_mask(same_slot, same_slot);
-    const __m512i same_block = _mm512_conflict_epi32(block);
-    const __mmask16 first_in_block = _mm512_testn_epi32_mask(same_block, same_block);
-    const auto fresh = static_cast<__mmask16>(~seen & ~repeat);
-    const auto entering = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(fresh)));
+    // Every home lies inside the table.
+    prefetch_pairs(slots, k, h, k_end, [&](std::uint32_t slot) { return table + id_home(slot); });
+    const PairGroup g = load_pairs(slots, k, h, drops, scratch_first, masks);
 
     const __m512i home = _mm512_and_si512(
-        _mm512_or_si512(_mm512_mullo_epi32(_mm512_andnot_si512(local_mask, s), window_mix), local),
+        _mm512_or_si512(_mm512_mullo_epi32(_mm512_andnot_si512(local_mask, g.slot), window_mix), g.local),
         id_mask);
-    // A seen voxel's number from its home entry (or probed for, where the home holds another).
-    const __mmask16 dropped = drops ? _mm512_cmpeq_epi32_mask(s, scratch) : __mmask16{0};
-    const auto looked = static_cast<__mmask16>(seen & ~dropped);
+    // A g.seen voxel'g.slot number from its home entry (or probed for, where the home holds another).
+    const __mmask16 dropped = drops ? _mm512_cmpeq_epi32_mask(g.slot, scratch) : __mmask16{0};
+    const auto looked = static_cast<__mmask16>(g.seen & ~dropped);
     const __m512i e_lo =
         _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(looked),
                                     _mm512_castsi512_si256(home), table, 8);
@@ -567,7 +561,7 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
     const __m512i held = _mm512_inserti64x4(
         _mm512_castsi256_si512(_mm512_cvtepi64_epi32(_mm512_srli_epi64(e_lo, 32))),
         _mm512_cvtepi64_epi32(_mm512_srli_epi64(e_hi, 32)), 1);
-    const __mmask16 holds = _mm512_cmpeq_epi32_mask(key, s);
+    const __mmask16 holds = _mm512_cmpeq_epi32_mask(key, g.slot);
     __m512i id = _mm512_mask_mov_epi32(none, looked, held);
     auto far = static_cast<__mmask16>(looked & ~holds);
     if (far != 0) {
@@ -584,44 +578,29 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
       const __m512i next_held = _mm512_inserti64x4(
           _mm512_castsi256_si512(_mm512_cvtepi64_epi32(_mm512_srli_epi64(n_lo, 32))),
           _mm512_cvtepi64_epi32(_mm512_srli_epi64(n_hi, 32)), 1);
-      const __mmask16 next_holds = _mm512_mask_cmpeq_epi32_mask(far, next_key, s);
+      const __mmask16 next_holds = _mm512_mask_cmpeq_epi32_mask(far, next_key, g.slot);
       id = _mm512_mask_mov_epi32(id, next_holds, next_held);
       far = static_cast<__mmask16>(far & ~next_holds);
     }
     if (far != 0) {
-      _mm512_store_si512(slot_at, s);
+      _mm512_store_si512(slot_at, g.slot);
       _mm512_store_si512(id_at, id);
       for (unsigned f = far; f != 0; f &= f - 1)
         id_at[std::countr_zero(f)] = number_of(slot_at[std::countr_zero(f)]);
       id = _mm512_load_si512(id_at);
     }
-    id = _mm512_mask_expand_epi32(
-        id, fresh, _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(active)), lane));
-    const auto repeat_of_fresh = static_cast<__mmask16>(repeat & ~seen);
-    if (repeat_of_fresh != 0) {
-      // The lowest earlier lane with the same slot: 31 - lzcnt(c & -c).
-      const __m512i lowest =
-          _mm512_and_si512(same_slot, _mm512_sub_epi32(_mm512_setzero_si512(), same_slot));
-      const __m512i first = _mm512_sub_epi32(_mm512_set1_epi32(31), _mm512_lzcnt_epi32(lowest));
-      id = _mm512_mask_permutexvar_epi32(id, repeat_of_fresh, first, id);
-    }
+    id = number_new(g, id, active);
 
-    const auto listed = static_cast<__mmask16>(empty & first_in_block);
-    const auto entered = static_cast<std::uint32_t>(std::popcount(static_cast<unsigned>(listed)));
-    _mm512_mask_storeu_epi32(touched_blocks + touched, static_cast<__mmask16>((1u << entered) - 1u),
-                             _mm512_maskz_compress_epi32(listed, block));
-    touched += entered;
-    _mm512_mask_storeu_epi32(slot_of_id + active, static_cast<__mmask16>((1u << entering) - 1u),
-                             _mm512_maskz_compress_epi32(fresh, s));
-    if (fresh != 0) {
-      // A new voxel's home is free unless live, or an earlier new voxel of the group has the
+    list_pairs(g, touched_blocks, touched, slot_of_id, active);
+    if (g.fresh != 0) {
+      // A new voxel'g.slot home is free unless live, or an earlier new voxel of the group has the
       // same home.
       const __m512i word_at = _mm512_srli_epi32(home, 6);
       const __m512i w_lo =
-          _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(fresh),
+          _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(g.fresh),
                                       _mm512_castsi512_si256(word_at), live, 8);
       const __m512i w_hi =
-          _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(fresh >> 8),
+          _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), static_cast<__mmask8>(g.fresh >> 8),
                                       _mm512_extracti64x4_epi64(word_at, 1), live, 8);
       const __m512i bit_at = _mm512_and_si512(home, _mm512_set1_epi32(63));
       const auto taken = static_cast<__mmask16>(
@@ -632,16 +611,16 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
               _mm512_sllv_epi64(one, _mm512_cvtepu32_epi64(_mm512_extracti64x4_epi64(bit_at, 1)))))
               << 8);
       const __mmask16 shared = _mm512_mask_test_epi32_mask(
-          fresh, _mm512_conflict_epi32(home), _mm512_set1_epi32(static_cast<int>(fresh)));
-      auto at_home = static_cast<unsigned>(fresh & ~taken & ~shared);
+          g.fresh, _mm512_conflict_epi32(home), _mm512_set1_epi32(static_cast<int>(g.fresh)));
+      auto at_home = static_cast<unsigned>(g.fresh & ~taken & ~shared);
       alignas(64) std::uint32_t home_at[16];
-      _mm512_store_si512(slot_at, s);
+      _mm512_store_si512(slot_at, g.slot);
       _mm512_store_si512(id_at, id);
       _mm512_store_si512(home_at, home);
-      // In lane order, which is number order, each new voxel's entry placed as the scalar
+      // In lane order, which is number order, each new voxel'g.slot entry placed as the scalar
       // numbering would place it: at its home, or probed for. A probe may end at a later
-      // voxel's home, which that voxel then probes past.
-      for (unsigned f = fresh; f != 0; f &= f - 1) {
+      // voxel'g.slot home, which that voxel then probes past.
+      for (unsigned f = g.fresh; f != 0; f &= f - 1) {
         const int l = std::countr_zero(f);
         const std::uint32_t slot = slot_at[l];
         const std::uint32_t number = id_at[l];
@@ -659,11 +638,8 @@ std::size_t BlockStore::touch_pairs(std::uint32_t* slots, std::size_t n, bool dr
         live[p >> 6] = word | std::uint64_t{1} << (p & 63);
       }
     }
-    active += entering;
-    const __m512i out = _mm512_permutexvar_epi32(unweave, id);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + k), _mm512_castsi512_si256(out));
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(slots + h + k),
-                        _mm512_extracti64x4_epi64(out, 1));
+    active += g.entering;
+    store_pairs(id, slots, k, h);
   }
   active_count_ = active;
   touched_count_ = touched;
