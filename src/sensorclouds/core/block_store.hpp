@@ -200,8 +200,8 @@ class BlockStore {
     }
     std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
       // Both levels at signed 32-bit offsets, so that a loop of lookups vectorises into gathers
-      // of 16: the upper level has at most (4096 / 64)^3 entries, the lower fewer than 2^31 (see
-      // the constructor). The lower level is loaded whether or not the superblock exists
+      // of 16: for grids up to 256^3 the upper level has at most 4^3 entries, the lower at most
+      // 64 tables of 16^3. The lower level is loaded whether or not the superblock exists
       // (table 0 always does).
       const auto upper = static_cast<std::int32_t>(
           ((bz >> kSuperBits) * super_dim + (by >> kSuperBits)) * super_dim + (bx >> kSuperBits));
