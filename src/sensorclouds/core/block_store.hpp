@@ -158,6 +158,7 @@ class BlockStore {
   /// Open addressing with linear probing over packed block coordinates (10 bits each: n <= 4096),
   /// at most a quarter full.
   struct Index {
+    static constexpr bool kMayBeFar = true;  // find_near() may answer kFar
     const std::uint64_t* entries;  // a key in the low word, its block in the high word
     std::uint32_t mask;            // entries - 1
     int shift;                     // 32 - log2(entries)
@@ -192,6 +193,7 @@ class BlockStore {
   /// table of their blocks (at most 64 tables, 1 MiB), found without probing.
   bool has_direct_index() const { return direct_index_; }
   struct DirectIndex {
+    static constexpr bool kMayBeFar = false;
     const std::uint32_t* super_of;
     const std::uint32_t* super_blocks;
     std::uint32_t super_dim;

@@ -165,7 +165,10 @@ std::size_t find_slots_with(const Index index, Staging& st, std::size_t begin, s
     missing += absent ? 1u : 0u;
     ids[k] = bad != 0 ? BlockStore::kNone : found;
   }
-  for (std::size_t k = begin; k < end; ++k) far += ids[k] == kProbe ? 1u : 0u;
+  // A separate pass: counted in the loop above, the lookups would not vectorise.
+  if constexpr (Index::kMayBeFar) {
+    for (std::size_t k = begin; k < end; ++k) far += ids[k] == kProbe ? 1u : 0u;
+  }
   if (far != 0) {
     // The few blocks whose index entries lie beyond the two entries looked at: probed.
     for (std::size_t k = begin; k < end; ++k) {
