@@ -41,7 +41,8 @@ struct App {
 
 TEST(ModelMemory, DoesNotGrowWithTheCubeOfTheGrid) {
   // Same pool, same active set: n = 4096 reserves no more than n = 256 (whose blocks are indexed
-  // directly, in at most 64 superblock tables; n = 4096's by hash, nothing sized by the grid).
+  // directly, one 4-byte entry per block position: 1 MiB; n = 4096's by hash, nothing sized by the
+  // grid).
   App small(256, 0.025, {.block_capacity = 4096, .active_capacity = 32768});
   App large(4096, 0.01, {.block_capacity = 4096, .active_capacity = 32768});
   EXPECT_LE(large.cloud.pipeline().model_bytes(), small.cloud.pipeline().model_bytes());

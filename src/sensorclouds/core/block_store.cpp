@@ -192,24 +192,15 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   if (blocks_per_axis(grid.n()) > (1u << kKeyBits)) {
     throw std::invalid_argument("block store: more than 1024 blocks per axis");
   }
-  // The block index: direct up to 256^3 voxels (at most 64 superblock tables), else hashed, at
-  // most a quarter full so that lookups mostly end at the home entry.
+  // The block index: direct up to 256^3 voxels (at most 4^3 tiles of 16^3 entries), else
+  // hashed, at most a quarter full so that lookups mostly end at the home entry.
   direct_index_ = blocks_per_axis(grid.n()) <= (4u << kSuperBits);
   std::size_t index_bytes = 0;
   if (direct_index_) {
     super_dim_ = (blocks_per_axis(grid.n()) + (1u << kSuperBits) - 1) >> kSuperBits;
-    const std::size_t supers = std::size_t{super_dim_} * super_dim_ * super_dim_;
-    const std::size_t super_capacity = std::min(supers, std::max<std::size_t>(64, blocks / 64));
-    super_of_.assign(supers, kNone);
-    super_blocks_.assign(super_capacity << (3 * kSuperBits), kNone);
-    super_live_.assign(super_capacity, 0);
-    super_free_.resize(super_capacity);
-    for (std::size_t i = 0; i < super_capacity; ++i)
-      super_free_[i] = static_cast<std::uint32_t>(super_capacity - 1 - i);
-    super_free_count_ = super_capacity;
-    super_slot_of_block_.assign(blocks, kNone);
-    index_bytes = (super_of_.size() + super_blocks_.size() + 2 * super_capacity + blocks) *
-                  sizeof(std::uint32_t);
+    const std::size_t tiles = std::size_t{super_dim_} * super_dim_ * super_dim_;
+    direct_blocks_.assign(tiles << (3 * kSuperBits), kNone);
+    index_bytes = direct_blocks_.size() * sizeof(std::uint32_t);
   } else {
     const std::size_t key_entries = std::max<std::size_t>(64, std::bit_ceil(4 * blocks));
     key_mask_ = static_cast<std::uint32_t>(key_entries - 1);
@@ -281,19 +272,11 @@ void BlockStore::make_room(std::size_t blocks) {
 std::uint32_t BlockStore::allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
   std::uint32_t b = kNone;
   if (direct_index_) {
-    std::uint32_t& s = super_of_[super_index(bx, by, bz)];
-    if (s == kNone) {
-      if (super_free_count_ == 0 || free_count_ == 0) return kNone;
-      s = super_free_[--super_free_count_];
-    }
-    std::uint32_t& slot =
-        super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)];
+    std::uint32_t& slot = direct_entry(bx, by, bz);
     if (slot != kNone) return slot;
     if (free_count_ == 0) return kNone;
     b = free_[--free_count_];
     slot = b;
-    ++super_live_[s];
-    super_slot_of_block_[b] = s;
   } else {
     const std::uint32_t key = block_key(bx, by, bz);
     // The index holds at most the pool's blocks, a quarter of its entries: a free entry exists.
@@ -316,13 +299,7 @@ std::uint32_t BlockStore::allocate_block(std::uint32_t bx, std::uint32_t by, std
 void BlockStore::release(std::uint32_t block) {
   const auto [bx, by, bz] = coords_[block];
   if (direct_index_) {
-    const std::uint32_t s = super_slot_of_block_[block];
-    super_blocks_[(std::size_t{s} << (3 * kSuperBits)) + sub_index(bx, by, bz)] = kNone;
-    if (--super_live_[s] == 0) {
-      super_of_[super_index(bx, by, bz)] = kNone;
-      super_free_[super_free_count_++] = s;
-    }
-    super_slot_of_block_[block] = kNone;
+    direct_entry(bx, by, bz) = kNone;
   } else {
     unindex(block_key(bx, by, bz));
   }

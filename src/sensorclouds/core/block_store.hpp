@@ -7,8 +7,8 @@
 // those numbers. A voxel's number is kept while the voxel's bit in its block's active mask is
 // set.
 //
-// Two layouts for each, chosen at build. The index: grids of up to 256^3 voxels directly (per
-// superblock of 16^3 blocks, a table of their blocks: at most 1 MiB), larger ones by hash. The
+// Two layouts for each, chosen at build. The index: grids of up to 256^3 voxels directly (an
+// entry per block position: at most 1 MiB), larger ones by hash. The
 // numbers: a table of 64 per block, or a hash table over slots, whichever reserves less for the
 // capacities asked. The direct layouts never probe; the hashed ones cost a few bytes per block
 // or per active voxel whatever the blocks' fill. That matters for a sparse surface at fine
@@ -74,7 +74,7 @@ class BlockStore {
   static constexpr int kEdge = 1 << kEdgeBits;
   static constexpr int kVoxels = kEdge * kEdge * kEdge;  // 64: a block's active mask is one word
   static constexpr std::uint32_t kNone = 0xffffffffu;
-  static constexpr int kSuperBits = 4;  // the direct index's upper level: 16^3 blocks per entry
+  static constexpr int kSuperBits = 4;  // the direct index's tiles: 16^3 block positions
   // The index's key: block coordinates, 10 bits each (at most 4096 / 4 blocks per axis).
   static constexpr int kKeyBits = 10;
   static constexpr std::uint32_t block_key(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
@@ -139,12 +139,7 @@ class BlockStore {
   void make_room(std::size_t blocks);
   /// Whether make_room(blocks) would hand blocks back to the pool (invalidating the numbers of
   /// blocks found but not yet touched this cycle).
-  bool needs_room(std::size_t blocks) const {
-    const bool short_of_blocks = free_count_ < blocks;
-    const bool short_of_supers =
-        direct_index_ && super_free_count_ < blocks && super_free_.size() < super_of_.size();
-    return (short_of_blocks || short_of_supers) && !has_persistent_;
-  }
+  bool needs_room(std::size_t blocks) const { return free_count_ < blocks && !has_persistent_; }
   /// The block at those coordinates, or kNone (never allocates; safe to call from several
   /// threads while nothing allocates).
   std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
@@ -189,33 +184,32 @@ class BlockStore {
   };
   /// The hashed index (grids of more than 256^3 voxels).
   Index index() const { return {block_entries_.get(), key_mask_, key_shift_}; }
-  /// Grids of up to 256^3 voxels are indexed directly instead: per superblock of 16^3 blocks, a
-  /// table of their blocks (at most 64 tables, 1 MiB), found without probing.
+  /// Grids of up to 256^3 voxels are indexed directly instead: one table entry per block
+  /// position (at most 64^3, 1 MiB), found without probing. The table is tiled in superblocks of
+  /// 16^3 block positions, so that blocks near each other in space share its pages.
   bool has_direct_index() const { return direct_index_; }
   struct DirectIndex {
     static constexpr bool kMayBeFar = false;
-    const std::uint32_t* super_of;
-    const std::uint32_t* super_blocks;
+    const std::uint32_t* blocks;
     std::uint32_t super_dim;
     std::uint32_t find_near(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
       return find(bx, by, bz);
     }
+    /// The block, or kNone. A signed 32-bit offset (at most 2^18 entries), so that a loop of
+    /// lookups vectorises into gathers of 16.
     std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
-      // Both levels at signed 32-bit offsets, so that a loop of lookups vectorises into gathers
-      // of 16: for grids up to 256^3 the upper level has at most 4^3 entries, the lower at most
-      // 64 tables of 16^3. The lower level is loaded whether or not the superblock exists
-      // (table 0 always does).
-      const auto upper = static_cast<std::int32_t>(
-          ((bz >> kSuperBits) * super_dim + (by >> kSuperBits)) * super_dim + (bx >> kSuperBits));
-      const std::uint32_t s = super_of[upper];
-      const std::uint32_t table = s == kNone ? 0 : s;
-      const auto at =
-          static_cast<std::int32_t>((table << (3 * kSuperBits)) | sub_index(bx, by, bz));
-      const std::uint32_t b = super_blocks[at];
-      return s == kNone ? kNone : b;
+      return blocks[static_cast<std::int32_t>(entry(super_dim, bx, by, bz))];
+    }
+    static std::uint32_t entry(std::uint32_t super_dim, std::uint32_t bx, std::uint32_t by,
+                               std::uint32_t bz) {
+      constexpr std::uint32_t m = (1u << kSuperBits) - 1;
+      const std::uint32_t super =
+          ((bz >> kSuperBits) * super_dim + (by >> kSuperBits)) * super_dim + (bx >> kSuperBits);
+      const std::uint32_t sub = (((bz & m) << kSuperBits | (by & m)) << kSuperBits) | (bx & m);
+      return super << (3 * kSuperBits) | sub;
     }
   };
-  DirectIndex direct_index() const { return {super_of_.data(), super_blocks_.data(), super_dim_}; }
+  DirectIndex direct_index() const { return {direct_blocks_.data(), super_dim_}; }
   std::array<std::uint32_t, 3> block_coords(std::uint32_t block) const { return coords_[block]; }
   std::span<const std::uint32_t> live_blocks() const { return {live_.get(), live_count_}; }
 
@@ -339,12 +333,8 @@ class BlockStore {
   std::size_t reserved_bytes() const { return reserved_bytes_; }
 
  private:
-  std::uint32_t super_index(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
-    return ((bz >> kSuperBits) * super_dim_ + (by >> kSuperBits)) * super_dim_ + (bx >> kSuperBits);
-  }
-  static std::uint32_t sub_index(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
-    constexpr std::uint32_t m = (1u << kSuperBits) - 1;
-    return (((bz & m) << kSuperBits | (by & m)) << kSuperBits) | (bx & m);
+  std::uint32_t& direct_entry(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
+    return direct_blocks_[DirectIndex::entry(super_dim_, bx, by, bz)];
   }
   std::uint32_t allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz);
   // The hashed index's entry of a key removed.
@@ -542,15 +532,10 @@ class BlockStore {
 
   // The hashed block index (see Index).
   std::unique_ptr<std::uint64_t[]> block_entries_;
-  // The direct index: per superblock, a table of 16^3 block ids.
+  // The direct index: a block id (or kNone) per block position, in tiles of 16^3.
   bool direct_index_ = false;
-  std::uint32_t super_dim_ = 0;
-  std::vector<std::uint32_t> super_of_;
-  std::vector<std::uint32_t> super_blocks_;
-  std::vector<std::uint32_t> super_live_;
-  std::vector<std::uint32_t> super_free_;
-  std::size_t super_free_count_ = 0;
-  std::vector<std::uint32_t> super_slot_of_block_;
+  std::uint32_t super_dim_ = 0;  // tiles per axis
+  std::vector<std::uint32_t> direct_blocks_;
   std::uint32_t key_mask_ = 0;
   int key_shift_ = 0;
 
