@@ -307,6 +307,31 @@ TEST(BlockStore, TheDirectIndexFindsWhatItHoldsAfterBlocksAreHandedBack) {
   index_against_a_map(256);
 }
 
+// Every block position of the largest directly indexed grid (64^3 blocks) has an entry of its
+// own inside the table (1 MiB), and the 16 entries of a cache line are neighbours in space.
+TEST(BlockStore, TheDirectIndexGivesEveryBlockPositionItsOwnEntry) {
+  constexpr std::uint32_t kBlocks = 64, kTiles = kBlocks / 16;
+  std::vector<int> owner(std::size_t{kBlocks} * kBlocks * kBlocks, -1);
+  for (std::uint32_t bz = 0; bz < kBlocks; ++bz) {
+    for (std::uint32_t by = 0; by < kBlocks; ++by) {
+      for (std::uint32_t bx = 0; bx < kBlocks; ++bx) {
+        const std::uint32_t e = sc::BlockStore::DirectIndex::entry(kTiles, bx, by, bz);
+        ASSERT_LT(e, owner.size()) << bx << " " << by << " " << bz;
+        ASSERT_EQ(owner[e], -1) << "entry " << e << " taken twice, at " << bx << " " << by << " "
+                                << bz;
+        owner[e] = static_cast<int>((bz * kBlocks + by) * kBlocks + bx);
+        // The line's first entry lies at most 3 positions away along x and 1 along y and z.
+        const int first = owner[e & ~15u];
+        if (first >= 0) {
+          EXPECT_LE(static_cast<int>(bx) - first % 64, 3);
+          EXPECT_LE(static_cast<int>(by) - first / 64 % 64, 1);
+          EXPECT_LE(static_cast<int>(bz) - first / 4096, 1);
+        }
+      }
+    }
+  }
+}
+
 TEST(BlockStore, TheHashedIndexFindsWhatItHoldsAfterBlocksAreHandedBack) {
   index_against_a_map(4096);
 }

@@ -205,7 +205,9 @@ class BlockStore {
       constexpr std::uint32_t m = (1u << kSuperBits) - 1;
       const std::uint32_t super =
           ((bz >> kSuperBits) * super_dim + (by >> kSuperBits)) * super_dim + (bx >> kSuperBits);
-      const std::uint32_t sub = (((bz & m) << kSuperBits | (by & m)) << kSuperBits) | (bx & m);
+      // Inside a tile, a cache line of 16 entries holds 4 x 2 x 2 block positions.
+      const std::uint32_t sub = (bx & 3) | (by & 1) << 2 | (bz & 1) << 3 | (bx & m & ~3u) << 2 |
+                                (by & m & ~1u) << 5 | (bz & m & ~1u) << 8;
       return super << (3 * kSuperBits) | sub;
     }
   };
