@@ -320,13 +320,15 @@ TEST(BlockStore, TheDirectIndexGivesEveryBlockPositionItsOwnEntry) {
         ASSERT_EQ(owner[e], -1) << "entry " << e << " taken twice, at " << bx << " " << by << " "
                                 << bz;
         owner[e] = static_cast<int>((bz * kBlocks + by) * kBlocks + bx);
-        // The line's first entry lies at most 3 positions away along x and 1 along y and z.
+        // The line's first entry, visited first in this order, is the corner of a 4 x 2 x 2 box
+        // that holds this position.
         const int first = owner[e & ~15u];
-        if (first >= 0) {
-          EXPECT_LE(static_cast<int>(bx) - first % 64, 3);
-          EXPECT_LE(static_cast<int>(by) - first / 64 % 64, 1);
-          EXPECT_LE(static_cast<int>(bz) - first / 4096, 1);
-        }
+        ASSERT_GE(first, 0) << "entry " << e << " filled before its line's first";
+        const int n = static_cast<int>(kBlocks);
+        const int dx = static_cast<int>(bx) - first % n, dy = static_cast<int>(by) - first / n % n,
+                  dz = static_cast<int>(bz) - first / (n * n);
+        EXPECT_TRUE(dx >= 0 && dx <= 3 && dy >= 0 && dy <= 1 && dz >= 0 && dz <= 1)
+            << bx << " " << by << " " << bz << " shares a line with " << first;
       }
     }
   }

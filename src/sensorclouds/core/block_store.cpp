@@ -194,12 +194,12 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
   }
   // The block index: direct up to 256^3 voxels (at most 4^3 tiles of 16^3 entries), else
   // hashed, at most a quarter full so that lookups mostly end at the home entry.
-  direct_index_ = blocks_per_axis(grid.n()) <= (4u << kSuperBits);
+  direct_index_ = blocks_per_axis(grid.n()) <= (4u << kTileBits);
   std::size_t index_bytes = 0;
   if (direct_index_) {
-    super_dim_ = (blocks_per_axis(grid.n()) + (1u << kSuperBits) - 1) >> kSuperBits;
-    const std::size_t tiles = std::size_t{super_dim_} * super_dim_ * super_dim_;
-    direct_blocks_.assign(tiles << (3 * kSuperBits), kNone);
+    tiles_per_axis_ = (blocks_per_axis(grid.n()) + (1u << kTileBits) - 1) >> kTileBits;
+    const std::size_t tiles = std::size_t{tiles_per_axis_} * tiles_per_axis_ * tiles_per_axis_;
+    direct_blocks_.assign(tiles << (3 * kTileBits), kNone);
     index_bytes = direct_blocks_.size() * sizeof(std::uint32_t);
   } else {
     const std::size_t key_entries = std::max<std::size_t>(64, std::bit_ceil(4 * blocks));

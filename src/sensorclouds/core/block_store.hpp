@@ -8,12 +8,12 @@
 // set.
 //
 // Two layouts for each, chosen at build. The index: grids of up to 256^3 voxels directly (an
-// entry per block position: at most 1 MiB), larger ones by hash. The
-// numbers: a table of 64 per block, or a hash table over slots, whichever reserves less for the
-// capacities asked. The direct layouts never probe; the hashed ones cost a few bytes per block
-// or per active voxel whatever the blocks' fill. That matters for a sparse surface at fine
-// resolution, which fills 1-2 voxels of a block: there, a table of 64 numbers per block or a
-// superblock table per neighbourhood costs hundreds of bytes per occupied voxel.
+// entry per block position: at most 1 MiB), larger ones by hash. The numbers: a table of 64 per
+// block, or a hash table over slots, whichever reserves less for the capacities asked. The
+// direct layouts never probe; the hashed ones cost a few bytes per block or per active voxel
+// whatever the blocks' fill. That matters for a sparse surface at fine resolution, which fills
+// 1-2 voxels of a block: there, a table of 64 numbers per block, or a table entry per block
+// position of a 41 m hall, costs hundreds of bytes per occupied voxel.
 //
 // Why frame fields are dense and not per block: a depth camera's surface fills a few voxels of
 // each block (7.8 % of a 4^3 block on the benchmark cloud), so per-block frame columns put every
@@ -74,7 +74,7 @@ class BlockStore {
   static constexpr int kEdge = 1 << kEdgeBits;
   static constexpr int kVoxels = kEdge * kEdge * kEdge;  // 64: a block's active mask is one word
   static constexpr std::uint32_t kNone = 0xffffffffu;
-  static constexpr int kSuperBits = 4;  // the direct index's tiles: 16^3 block positions
+  static constexpr int kTileBits = 4;  // the direct index's tiles: 16^3 block positions
   // The index's key: block coordinates, 10 bits each (at most 4096 / 4 blocks per axis).
   static constexpr int kKeyBits = 10;
   static constexpr std::uint32_t block_key(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
@@ -185,33 +185,34 @@ class BlockStore {
   /// The hashed index (grids of more than 256^3 voxels).
   Index index() const { return {block_entries_.get(), key_mask_, key_shift_}; }
   /// Grids of up to 256^3 voxels are indexed directly instead: one table entry per block
-  /// position (at most 64^3, 1 MiB), found without probing. The table is tiled in superblocks of
-  /// 16^3 block positions, so that blocks near each other in space share its pages.
+  /// position (at most 64^3, 1 MiB), found without probing. The table is laid out in tiles of
+  /// 16^3 block positions, so that blocks near each other in space share its pages and lines.
   bool has_direct_index() const { return direct_index_; }
   struct DirectIndex {
     static constexpr bool kMayBeFar = false;
     const std::uint32_t* blocks;
-    std::uint32_t super_dim;
+    std::uint32_t tiles_per_axis;
     std::uint32_t find_near(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
       return find(bx, by, bz);
     }
     /// The block, or kNone. A signed 32-bit offset (at most 2^18 entries), so that a loop of
     /// lookups vectorises into gathers of 16.
     std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
-      return blocks[static_cast<std::int32_t>(entry(super_dim, bx, by, bz))];
+      return blocks[static_cast<std::int32_t>(entry(tiles_per_axis, bx, by, bz))];
     }
-    static std::uint32_t entry(std::uint32_t super_dim, std::uint32_t bx, std::uint32_t by,
+    static std::uint32_t entry(std::uint32_t tiles_per_axis, std::uint32_t bx, std::uint32_t by,
                                std::uint32_t bz) {
-      constexpr std::uint32_t m = (1u << kSuperBits) - 1;
-      const std::uint32_t super =
-          ((bz >> kSuperBits) * super_dim + (by >> kSuperBits)) * super_dim + (bx >> kSuperBits);
+      constexpr std::uint32_t m = (1u << kTileBits) - 1;
+      const std::uint32_t tile =
+          ((bz >> kTileBits) * tiles_per_axis + (by >> kTileBits)) * tiles_per_axis +
+          (bx >> kTileBits);
       // Inside a tile, a cache line of 16 entries holds 4 x 2 x 2 block positions.
       const std::uint32_t sub = (bx & 3) | (by & 1) << 2 | (bz & 1) << 3 | (bx & m & ~3u) << 2 |
                                 (by & m & ~1u) << 5 | (bz & m & ~1u) << 8;
-      return super << (3 * kSuperBits) | sub;
+      return tile << (3 * kTileBits) | sub;
     }
   };
-  DirectIndex direct_index() const { return {direct_blocks_.data(), super_dim_}; }
+  DirectIndex direct_index() const { return {direct_blocks_.data(), tiles_per_axis_}; }
   std::array<std::uint32_t, 3> block_coords(std::uint32_t block) const { return coords_[block]; }
   std::span<const std::uint32_t> live_blocks() const { return {live_.get(), live_count_}; }
 
@@ -336,7 +337,7 @@ class BlockStore {
 
  private:
   std::uint32_t& direct_entry(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
-    return direct_blocks_[DirectIndex::entry(super_dim_, bx, by, bz)];
+    return direct_blocks_[DirectIndex::entry(tiles_per_axis_, bx, by, bz)];
   }
   std::uint32_t allocate_block(std::uint32_t bx, std::uint32_t by, std::uint32_t bz);
   // The hashed index's entry of a key removed.
@@ -536,7 +537,7 @@ class BlockStore {
   std::unique_ptr<std::uint64_t[]> block_entries_;
   // The direct index: a block id (or kNone) per block position, in tiles of 16^3.
   bool direct_index_ = false;
-  std::uint32_t super_dim_ = 0;  // tiles per axis
+  std::uint32_t tiles_per_axis_ = 0;
   std::vector<std::uint32_t> direct_blocks_;
   std::uint32_t key_mask_ = 0;
   int key_shift_ = 0;
