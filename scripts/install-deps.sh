@@ -7,6 +7,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libtiff-dev libpng-dev
   libpcl-dev liboctomap-dev
+  liburdfdom-dev liborocos-kdl-dev
   python3 gnuplot-nox
 )
 missing=()

@@ -1,0 +1,17 @@
+# sc_robot: robot descriptions (URDF via urdfdom), forward kinematics (orocos-kdl), joint
+# states, the RobotConnection the safety monitor talks to, and a simulated controller.
+find_package(urdfdom REQUIRED)
+find_package(orocos_kdl REQUIRED)
+
+set(SC_UR5_URDF ${PROJECT_SOURCE_DIR}/configs/robots/ur5.urdf)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SC_UR5_URDF})
+file(READ ${SC_UR5_URDF} SC_UR5_URDF_TEXT)
+configure_file(embedded_ur5.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_ur5.cpp @ONLY)
+
+add_library(sc_robot
+  robot_model.cpp
+  simulated_controller.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_ur5.cpp)
+target_include_directories(sc_robot PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(sc_robot SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS} ${orocos_kdl_INCLUDE_DIRS})
+target_link_libraries(sc_robot PUBLIC Eigen3::Eigen PRIVATE ${urdfdom_LIBRARIES} ${orocos_kdl_LIBRARIES} sc_flags)
