@@ -5,7 +5,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libtbb-dev libyaml-cpp-dev libcli11-dev libfmt-dev libspdlog-dev liblzf-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libtiff-dev libpng-dev
+  libtiff-dev libpng-dev zlib1g-dev
   libpcl-dev liboctomap-dev
   liburdfdom-dev liborocos-kdl-dev
   python3 gnuplot-nox

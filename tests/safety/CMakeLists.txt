@@ -6,4 +6,5 @@ sc_add_test(sc_safety_test
     detection_capability_test.cpp
     decision_test.cpp
     watchdog_test.cpp
+    static_world_test.cpp
   LIBS sc_safety)

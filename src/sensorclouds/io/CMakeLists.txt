@@ -17,7 +17,8 @@ add_library(sc_io
   depth_images_png.cpp
   depth_images_tiff.cpp
   depth_images_xml.cpp
-  frame_log.cpp)
+  frame_log.cpp
+  world_file.cpp)
 target_include_directories(sc_io PUBLIC ${PROJECT_SOURCE_DIR}/src)
 
 # Debian's liblzf ships a CMake package; other systems may only have the bare library.
@@ -34,4 +35,6 @@ else()
 endif()
 find_package(TIFF REQUIRED)
 find_package(PNG REQUIRED)
-target_link_libraries(sc_io PRIVATE sc_flags ${SC_LZF_TARGET} TIFF::TIFF PNG::PNG)
+find_package(ZLIB REQUIRED)
+find_package(fmt REQUIRED)
+target_link_libraries(sc_io PUBLIC sc_core PRIVATE sc_flags ${SC_LZF_TARGET} TIFF::TIFF PNG::PNG ZLIB::ZLIB fmt::fmt)
