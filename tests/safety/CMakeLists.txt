@@ -7,4 +7,5 @@ sc_add_test(sc_safety_test
     decision_test.cpp
     watchdog_test.cpp
     static_world_test.cpp
+    deviation_test.cpp
   LIBS sc_safety)
