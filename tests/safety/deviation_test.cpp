@@ -88,7 +88,7 @@ TEST(Deviation, TheRoiIsWhatTheWorldDoesNotExplainAndTheRobotIsNot) {
   std::map<std::tuple<int, int, int>, bool> expected;
   for (const Eigen::Vector3f& p : all) {
     VoxelIndex v;
-    if (!grid.voxel_of(p, v)) continue;
+    if (!grid.voxel_of(p, v) || expected.count({v.x, v.y, v.z}) != 0) continue;
     const Eigen::Vector3d c = grid.center_of(v);
     bool near_world = false;
     for (const VoxelIndex& w : wall) near_world |= (grid.center_of(w) - c).norm() <= 0.05 + 1e-9;
