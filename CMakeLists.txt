@@ -45,6 +45,14 @@ if(SC_SANITIZE)
   target_link_options(sc_flags INTERFACE -fsanitize=${SC_SANITIZE})
 endif()
 
+# Compiles a text file into the build: `template` (a .cpp.in naming @var@) becomes `output`
+# with the file's text as `var`; editing the file reconfigures.
+function(sc_embed_text file var template output)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${file})
+  file(READ ${file} ${var})
+  configure_file(${template} ${output} @ONLY)
+endfunction()
+
 add_subdirectory(src/sensorclouds)
 add_subdirectory(peers)
 add_subdirectory(examples)

@@ -82,14 +82,12 @@ TEST(RobotModel, RosIndustrialsUr5BaseToTool0IsTheSameChain) {
   ASSERT_TRUE(std::filesystem::exists(kRosIndustrialUr5)) << kRosIndustrialUr5;
   const RobotModel ros = RobotModel::from_urdf_file(kRosIndustrialUr5, "tool0");
   ASSERT_EQ(ros.joint_count(), 6u);
-  const std::size_t base = ros.link_index("base").value_or(0);
   const std::size_t tool0 = ros.link_count() - 1;
   ASSERT_EQ(ros.link_names()[tool0], "tool0");
   // `base` hangs off base_link on a fixed joint, beside the chain to tool0: its pose comes
   // from its own chain.
   const RobotModel ros_base = RobotModel::from_urdf_file(kRosIndustrialUr5, "base");
   ASSERT_EQ(ros_base.joint_count(), 0u);
-  (void)base;
   const Eigen::Isometry3d T_world_base = ros_base.link_pose({}, ros_base.link_count() - 1);
 
   const RobotModel ours = embedded_ur5();
@@ -105,7 +103,7 @@ TEST(RobotModel, RosIndustrialsUr5BaseToTool0IsTheSameChain) {
   EXPECT_LT(worst, 1e-9);
 }
 
-TEST(RobotModel, LinkPosesAllocateNothingAndCheckTheirSizes) {
+TEST(RobotModel, LinkPosesCheckTheirSizes) {
   const RobotModel m = embedded_ur5();
   std::array<double, 6> q{};
   std::array<Eigen::Isometry3d, 8> out;

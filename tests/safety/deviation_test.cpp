@@ -34,6 +34,22 @@ struct XyzCloud {
   std::array<FrameColumn, 3> columns;
 };
 
+// One device's points into x, y, z (Mean) and a point count (Count), then the deviation.
+struct DeviationRig {
+  DeviationRig(const Grid& grid, const Deviation& deviation)
+      : cam("cam", xyz_fields()), cloud(grid.config()) {
+    cam.register_inserter<PointsInserter>();
+    cam.register_inserter(HitsInserter{.occupancy_field = "points"});
+    cloud.add_devices(cam).complete_device_registration();
+    cloud.register_aggregator<Mean>({"x", "y", "z"});
+    cloud.register_aggregator<Count>({"points"});
+    cloud.register_processor(deviation);
+    cloud.build_pipeline();
+  }
+  Device cam;
+  SensorCloud cloud;  // after the device: destroyed before the device it points to
+};
+
 struct Scene {
   std::vector<Eigen::Vector3f> wall, blob, arm;
 };
@@ -66,22 +82,14 @@ TEST(Deviation, TheRoiIsWhatTheWorldDoesNotExplainAndTheRobotIsNot) {
   robot.links[0] = {{-0.595f, -0.595f, 0.2f}, {-0.595f, -0.595f, 0.8f}, 0.03f};
   robot.margin_m = 0.05f;
 
-  SensorCloud cloud(grid.n(), grid.resolution_m(), grid.config().origin);
-  Device cam("cam", xyz_fields());
-  cam.register_inserter<PointsInserter>();
-  cam.register_inserter(HitsInserter{.occupancy_field = "points"});
-  cloud.add_devices(cam).complete_device_registration();
-  cloud.register_aggregator<Mean>({"x", "y", "z"});
-  cloud.register_aggregator<Count>({"points"});
-  cloud.register_processor(Deviation{.world = &world, .robot = &robot});
-  cloud.build_pipeline();
+  DeviationRig rig(grid, Deviation{.world = &world, .robot = &robot});
 
   std::vector<Eigen::Vector3f> all = scene.wall;
   all.insert(all.end(), scene.blob.begin(), scene.blob.end());
   all.insert(all.end(), scene.arm.begin(), scene.arm.end());
   const XyzCloud frame(all);
-  cam.submit(frame.frame());
-  cloud.execute_pipeline();
+  rig.cam.submit(frame.frame());
+  rig.cloud.execute_pipeline();
 
   // Brute force: each voxel with a point, by the distance from its centre to the nearest wall
   // voxel centre and to the robot's axis.
@@ -97,7 +105,7 @@ TEST(Deviation, TheRoiIsWhatTheWorldDoesNotExplainAndTheRobotIsNot) {
     const bool on_robot = std::hypot((c.head<2>() - axis).norm(), dz) <= 0.08 + 1e-6;
     expected[{v.x, v.y, v.z}] = !near_world && !on_robot;
   }
-  const Pipeline& pipe = cloud.pipeline();
+  const Pipeline& pipe = rig.cloud.pipeline();
   std::size_t roi = 0, checked = 0;
   pipe.for_each_active([&](VoxelIndex v) {
     const auto got = pipe.value<std::uint8_t>("roi", v);
@@ -120,21 +128,15 @@ TEST(Deviation, TheRoiIsWhatTheWorldDoesNotExplainAndTheRobotIsNot) {
 }
 
 TEST(Deviation, WithoutAWorldEveryVoxelWithPointsDeviates) {
-  SensorCloud cloud(64, 0.05, Origin::center());
-  Device cam("cam", xyz_fields());
-  cam.register_inserter<PointsInserter>();
-  cam.register_inserter(HitsInserter{.occupancy_field = "points"});
-  cloud.add_devices(cam).complete_device_registration();
-  cloud.register_aggregator<Mean>({"x", "y", "z"});
-  cloud.register_aggregator<Count>({"points"});
-  cloud.register_processor(Deviation{});
-  cloud.build_pipeline();
+  DeviationRig rig(
+      Grid(GridConfig{.voxels_per_axis = 64, .resolution_m = 0.05, .origin = Origin::center()}),
+      Deviation{});
   const XyzCloud frame({{0.1f, 0.1f, 0.1f}, {0.5f, 0.5f, 0.5f}});
-  cam.submit(frame.frame());
-  cloud.execute_pipeline();
+  rig.cam.submit(frame.frame());
+  rig.cloud.execute_pipeline();
   std::size_t roi = 0;
-  cloud.pipeline().for_each_active(
-      [&](VoxelIndex v) { roi += cloud.pipeline().value<std::uint8_t>("roi", v).value_or(0); });
+  rig.cloud.pipeline().for_each_active(
+      [&](VoxelIndex v) { roi += rig.cloud.pipeline().value<std::uint8_t>("roi", v).value_or(0); });
   EXPECT_EQ(roi, 2u);
 }
 

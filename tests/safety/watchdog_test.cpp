@@ -26,7 +26,7 @@ robot::JointState joints(double t, std::size_t n = 6) {
 std::string reason_at(Watchdog& w, Decision& d, double now) {
   d.begin_cycle(now);
   w.check(now, d);
-  return d.end_cycle().reason;
+  return std::string(d.end_cycle().reason);
 }
 
 TEST(Watchdog, ASensorWhoseNewestFrameIsOlderThanTwoPeriodsIsStale) {

@@ -5,10 +5,8 @@ find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 
 # The demo's application, compiled in so the binary runs from any directory.
-set(SC_CELL_YAML ${PROJECT_SOURCE_DIR}/configs/cell.yaml)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SC_CELL_YAML})
-file(READ ${SC_CELL_YAML} SC_CELL_YAML_TEXT)
-configure_file(embedded_cell.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp @ONLY)
+sc_embed_text(${PROJECT_SOURCE_DIR}/configs/cell.yaml SC_CELL_YAML_TEXT embedded_cell.cpp.in
+              ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp)
 
 add_library(sc_app
   application.cpp

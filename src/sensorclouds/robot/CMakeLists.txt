@@ -3,10 +3,8 @@
 find_package(urdfdom REQUIRED)
 find_package(orocos_kdl REQUIRED)
 
-set(SC_UR5_URDF ${PROJECT_SOURCE_DIR}/configs/robots/ur5.urdf)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SC_UR5_URDF})
-file(READ ${SC_UR5_URDF} SC_UR5_URDF_TEXT)
-configure_file(embedded_ur5.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_ur5.cpp @ONLY)
+sc_embed_text(${PROJECT_SOURCE_DIR}/configs/robots/ur5.urdf SC_UR5_URDF_TEXT embedded_ur5.cpp.in
+              ${CMAKE_CURRENT_BINARY_DIR}/embedded_ur5.cpp)
 
 add_library(sc_robot
   robot_model.cpp

@@ -37,6 +37,7 @@ template <std::size_t N = 64>
 class JointHistory {
  public:
   /// Keeps a finite state newer than the newest; returns false (and keeps nothing) otherwise.
+  /// A state with another joint count starts the history afresh.
   bool push(const JointState& s) {
     if (!s.finite() || (size_ > 0 && !(s.stamp_s > newest().stamp_s))) return false;
     if (size_ > 0 && s.count != newest().count) clear();

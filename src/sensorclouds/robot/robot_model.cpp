@@ -11,7 +11,6 @@
 #include <kdl/joint.hpp>
 #include <kdl/segment.hpp>
 #include <limits>
-#include <map>
 #include <mutex>
 #include <sstream>
 
@@ -97,12 +96,10 @@ bool movable(const urdf::Joint& j) {
 }
 
 // Links from the root down to `tip`, root first.
-std::vector<urdf::LinkConstSharedPtr> path_to(const urdf::ModelInterface& model,
-                                              const urdf::LinkConstSharedPtr& tip) {
+std::vector<urdf::LinkConstSharedPtr> path_to(const urdf::LinkConstSharedPtr& tip) {
   std::vector<urdf::LinkConstSharedPtr> path;
   for (urdf::LinkConstSharedPtr l = tip; l; l = l->getParent()) path.push_back(l);
   std::reverse(path.begin(), path.end());
-  (void)model;
   return path;
 }
 
@@ -119,12 +116,12 @@ urdf::LinkConstSharedPtr choose_tip(const urdf::ModelInterface& model, std::stri
     if (!l) throw RobotModelError(source, "no link named '" + std::string(tip) + "'");
     return l;
   }
-  std::map<std::string, urdf::LinkSharedPtr> by_name(model.links_.begin(), model.links_.end());
+  // links_ is a std::map: by name.
   urdf::LinkConstSharedPtr best;
   std::size_t best_joints = 0;
-  for (const auto& [name, link] : by_name) {
+  for (const auto& [name, link] : model.links_) {
     if (!link->child_links.empty()) continue;
-    const std::size_t n = movable_above(path_to(model, link));
+    const std::size_t n = movable_above(path_to(link));
     if (!best || n > best_joints) {
       best = link;
       best_joints = n;
@@ -170,7 +167,7 @@ RobotModel RobotModel::from_urdf_text(std::string_view text, const std::string& 
 
   RobotModel m;
   m.name_ = model->getName();
-  const std::vector<urdf::LinkConstSharedPtr> path = path_to(*model, tip_link);
+  const std::vector<urdf::LinkConstSharedPtr> path = path_to(tip_link);
   for (const auto& link : path) {
     m.link_names_.push_back(link->name);
     if (!link->parent_joint) continue;  // the root
@@ -203,19 +200,25 @@ std::optional<std::size_t> RobotModel::link_index(std::string_view link) const {
   return std::nullopt;
 }
 
+// T_root_link for links 0 .. last, each handed to `each(link, T)`.
+template <class Each>
+void RobotModel::walk(std::span<const double> q, std::size_t last, Each&& each) const {
+  KDL::Frame T = KDL::Frame::Identity();
+  each(0, T);
+  std::size_t j = 0;
+  for (std::size_t s = 0; s < last; ++s) {
+    const KDL::Segment& seg = chain_->chain.getSegment(static_cast<unsigned>(s));
+    const double qs = seg.getJoint().getType() == KDL::Joint::Fixed ? 0.0 : q[j++];
+    T = T * seg.pose(qs);
+    each(s + 1, T);
+  }
+}
+
 void RobotModel::link_poses(std::span<const double> q, std::span<Eigen::Isometry3d> out) const {
   if (q.size() != joint_count() || out.size() != link_count()) {
     throw std::invalid_argument("RobotModel::link_poses: joint or link count does not match");
   }
-  KDL::Frame T = KDL::Frame::Identity();
-  out[0] = Eigen::Isometry3d::Identity();
-  std::size_t j = 0;
-  for (unsigned s = 0; s < chain_->chain.getNrOfSegments(); ++s) {
-    const KDL::Segment& seg = chain_->chain.getSegment(s);
-    const double qs = seg.getJoint().getType() == KDL::Joint::Fixed ? 0.0 : q[j++];
-    T = T * seg.pose(qs);
-    out[s + 1] = to_eigen(T);
-  }
+  walk(q, link_count() - 1, [&](std::size_t i, const KDL::Frame& T) { out[i] = to_eigen(T); });
 }
 
 std::vector<Eigen::Isometry3d> RobotModel::link_poses(std::span<const double> q) const {
@@ -228,14 +231,11 @@ Eigen::Isometry3d RobotModel::link_pose(std::span<const double> q, std::size_t l
   if (q.size() != joint_count() || link >= link_count()) {
     throw std::invalid_argument("RobotModel::link_pose: joint count or link does not match");
   }
-  KDL::Frame T = KDL::Frame::Identity();
-  std::size_t j = 0;
-  for (unsigned s = 0; s < link; ++s) {
-    const KDL::Segment& seg = chain_->chain.getSegment(s);
-    const double qs = seg.getJoint().getType() == KDL::Joint::Fixed ? 0.0 : q[j++];
-    T = T * seg.pose(qs);
-  }
-  return to_eigen(T);
+  Eigen::Isometry3d out;
+  walk(q, link, [&](std::size_t i, const KDL::Frame& T) {
+    if (i == link) out = to_eigen(T);
+  });
+  return out;
 }
 
 RobotModel embedded_ur5() {

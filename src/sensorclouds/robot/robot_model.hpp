@@ -71,6 +71,8 @@ class RobotModel {
  private:
   RobotModel();
   struct Chain;
+  template <class Each>
+  void walk(std::span<const double> q, std::size_t last, Each&& each) const;
 
   std::string name_;
   std::vector<std::string> joint_names_;

@@ -91,14 +91,9 @@ SpeedScaling::State SpeedScaling::state_at(double t) const {
   return advance(st, t);
 }
 
-double SpeedScaling::scale(double t_s) const {
-  return state_at(t_s).s;
-}
-double SpeedScaling::programme_time(double t_s) const {
-  return state_at(t_s).tau;
-}
-bool SpeedScaling::stopped_latched(double t_s) const {
-  return state_at(t_s).latched;
+SpeedScaling::Sample SpeedScaling::at(double t_s) const {
+  const State st = state_at(t_s);
+  return {st.s, st.tau, st.latched};
 }
 
 SimulatedController::SimulatedController(Trajectory trajectory, std::size_t joint_count,
@@ -113,12 +108,12 @@ SimulatedController::SimulatedController(Trajectory trajectory, std::size_t join
 }
 
 JointState SimulatedController::state_at(double t_s) const {
-  double tau, s;
+  SpeedScaling::Sample sample;
   {
     std::lock_guard lock(mutex_);
-    tau = scaling_.programme_time(t_s);
-    s = scaling_.scale(t_s);
+    sample = scaling_.at(t_s);
   }
+  const double tau = sample.programme_time_s, s = sample.scale;
   JointState st;
   st.stamp_s = t_s;
   st.count = joint_count_;

@@ -37,10 +37,15 @@ class SpeedScaling {
   explicit SpeedScaling(const ControllerParams& p);
   /// Commands must come in non-decreasing time; an earlier one is ignored.
   void command(const RobotCommand& c);
-  double scale(double t_s) const;
-  double programme_time(double t_s) const;
-  /// Whether a protective stop is latched at t (it latches when it takes effect).
-  bool stopped_latched(double t_s) const;
+  struct Sample {
+    double scale = 1.0;
+    double programme_time_s = 0.0;
+    bool latched = false;  // a protective stop latched (it latches when it takes effect)
+  };
+  Sample at(double t_s) const;
+  double scale(double t_s) const { return at(t_s).scale; }
+  double programme_time(double t_s) const { return at(t_s).programme_time_s; }
+  bool stopped_latched(double t_s) const { return at(t_s).latched; }
 
  private:
   struct State {

@@ -66,7 +66,8 @@ struct Verdict {
   SafetyState state = SafetyState::stop;
   SafetyState demand = SafetyState::stop;  // before the hold time
   bool changed = false;
-  std::string reason;  // why the state is what it is ("" for run)
+  /// Why the state is what it is ("" for run); valid until the next end_cycle().
+  std::string_view reason;
 };
 
 class Decision {
@@ -83,36 +84,39 @@ class Decision {
   void fused_evaluation(std::size_t r, bool violated);
   /// A fault this cycle; `detail` goes into the reason ("sensor 'laser': newest frame 0.09 s old").
   void fault(Fault f, std::string_view detail);
+  /// Allocates nothing while the reasons fit the room reserved for them at construction.
   Verdict end_cycle();
 
   SafetyState state() const { return state_; }
   /// Whether region r's light switch is on (any sensor latched), and its fused filter.
   bool light_on(std::size_t r) const;
-  bool fused_on(std::size_t r) const { return fused_on_[r]; }
+  bool fused_on(std::size_t r) const { return regions_[r].fused_filter.on(); }
   std::size_t sensors_latched(std::size_t r) const;
   /// Whether region r demands its kind's state this cycle.
-  bool region_violated(std::size_t r) const { return light_on(r) || fused_on_[r]; }
+  bool region_violated(std::size_t r) const { return light_on(r) || fused_on(r); }
 
  private:
+  // A sensor's latch is its filter's output: set by its violations, cleared by its clear frames.
   struct RegionState {
     std::string name;
     RegionKind kind;
     std::vector<KOfN> sensor_filter;
-    std::vector<bool> latched;
     KOfN fused_filter;
   };
   std::vector<RegionState> regions_;
   std::vector<std::string> sensors_;
-  std::vector<bool> fused_on_;
   DecisionParams params_;
   SafetyState state_ = SafetyState::stop;
-  std::string reason_ = "starting";
   double t_ = 0.0;
   // The first cycle of the current run of cycles whose demand is below the state; NaN: none.
   double clear_since_s_ = std::numeric_limits<double>::quiet_NaN();
   bool fault_this_cycle_ = false;
+  // Reasons, reserved at construction: the state's, this cycle's demand's, a fault's, and the
+  // verdict's (the state's with the hold time).
+  std::string reason_ = "starting";
+  std::string demand_reason_;
   std::string fault_reason_;
-  std::vector<bool> fused_seen_;
+  std::string verdict_reason_;
 };
 
 }  // namespace sc::safety

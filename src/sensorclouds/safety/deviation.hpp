@@ -13,6 +13,7 @@
 #include <string_view>
 
 #include "sensorclouds/core/module.hpp"
+#include "sensorclouds/safety/segment_distance.hpp"
 #include "sensorclouds/safety/static_world.hpp"
 
 namespace sc::safety {
@@ -30,13 +31,8 @@ struct RobotBody {
 
   bool contains(const Eigen::Vector3f& p) const {
     for (std::size_t i = 0; i < count; ++i) {
-      const Link& l = links[i];
-      const Eigen::Vector3f ab = l.b - l.a;
-      const float len2 = ab.squaredNorm();
-      float t = len2 > 0.0f ? (p - l.a).dot(ab) / len2 : 0.0f;
-      t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
-      const float r = l.radius_m + margin_m;
-      if ((p - (l.a + t * ab)).squaredNorm() <= r * r) return true;
+      const float r = links[i].radius_m + margin_m;
+      if (segment_distance_squared(p, links[i].a, links[i].b) <= r * r) return true;
     }
     return false;
   }

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "sensorclouds/safety/segment_distance.hpp"
+
 namespace sc::safety {
 
 std::string_view name_of(RegionKind k) {
@@ -18,14 +20,6 @@ bool finite(const Eigen::Vector3d& v) {
 
 [[noreturn]] void fail(const RegionSpec& s, const std::string& what) {
   throw std::invalid_argument("region '" + s.name + "': " + what);
-}
-
-double segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                        const Eigen::Vector3d& b) {
-  const Eigen::Vector3d ab = b - a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return (p - (a + t * ab)).norm();
 }
 
 }  // namespace
@@ -79,7 +73,8 @@ bool PlacedRegion::contains(const Eigen::Vector3d& p_world) const {
     return radial * radial + axial * axial <= g * g;
   }
   const Capsule& k = std::get<Capsule>(*shape_);
-  return segment_distance(p, k.a_m, k.b_m) <= k.radius_m + g;
+  const double r = k.radius_m + g;
+  return segment_distance_squared(p, k.a_m, k.b_m) <= r * r;
 }
 
 Box PlacedRegion::bounds() const {

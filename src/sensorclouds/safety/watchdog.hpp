@@ -39,8 +39,8 @@ class Watchdog {
     bool any = false;
     double stamp_s = 0.0;
     std::uint64_t sequence = 0;
-    std::optional<std::string> bad_frame;  // this cycle's repeat or reorder
-    bool went_back = false;
+    std::optional<Fault> bad_frame;  // this cycle's repeat or reorder, described in `detail`
+    std::string detail;
   };
   std::vector<WatchedSensor> sensors_;
   std::vector<Seen> seen_;
@@ -49,6 +49,9 @@ class Watchdog {
   std::size_t joint_count_;
   std::optional<robot::JointState> joints_;
   double start_s_ = -1.0;
+  // Fault details go into buffers reserved at construction (here and in Seen): a fault that
+  // is reported every cycle, a sensor that stays stale, allocates nothing.
+  std::string detail_;
 };
 
 }  // namespace sc::safety
