@@ -4,6 +4,8 @@ sc_add_test(sc_app_test
   SOURCES yaml_errors_test.cpp registry_test.cpp yaml_vs_cpp_test.cpp record_replay_test.cpp
           describe_test.cpp sources_test.cpp
   LIBS sc_app)
+
+sc_add_test(sc_monitor_test SOURCES monitor_test.cpp LIBS sc_app)
 target_compile_definitions(sc_app_test PRIVATE SC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 sc_add_test(sc_app_cli_test SOURCES cli_test.cpp LIBS sc_app)

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "app_test_util.hpp"
@@ -73,8 +74,9 @@ TEST(Cli, RecordThenReplayAndEvents) {
   sc::app::test::TempDir tmp;
   const std::string log = (tmp.path() / "log").string();
   const std::string events = (tmp.path() / "ev.jsonl").string();
-  const Result rec =
-      run("demo --as-fast-as-possible --cycles 6 --record " + log + " --events " + events);
+  const Result rec = run("run " + std::string(SC_SOURCE_DIR) +
+                         "/configs/cell.yaml --as-fast-as-possible --cycles 6 --record " + log +
+                         " --events " + events);
   ASSERT_EQ(rec.code, 0) << rec.output;
   std::ifstream in(events);
   std::size_t lines = 0;
@@ -87,6 +89,37 @@ TEST(Cli, RecordThenReplayAndEvents) {
   const Result rep = run("replay " + log + " --fast");
   EXPECT_EQ(rep.code, 0) << rep.output;
   EXPECT_NE(rep.output.find("replay 6/6 cycles"), std::string::npos) << rep.output;
+}
+
+// The monitor's commands: scan writes a world, monitor reads it and writes one JSON line per
+// change of state; a world for another grid exits 2 naming the file.
+TEST(Cli, ScanThenMonitorWritesStateChanges) {
+  sc::app::test::TempDir tmp;
+  const std::string config = std::string(SC_SOURCE_DIR) + "/configs/monitor.yaml";
+  const std::string world = (tmp.path() / "cell.scw").string();
+  const Result scan = run("scan " + config + " --out " + world + " --until 2");
+  ASSERT_EQ(scan.code, 0) << scan.output;
+  EXPECT_NE(scan.output.find("static world: "), std::string::npos) << scan.output;
+  const std::string events = (tmp.path() / "ev.jsonl").string();
+  const Result mon = run("monitor " + config + " --world " + world +
+                         " --as-fast-as-possible --duration 1 --events " + events);
+  ASSERT_EQ(mon.code, 0) << mon.output;
+  std::ifstream in(events);
+  std::string first;
+  std::getline(in, first);
+  // Starting in STOP is no change; clear for the hold time, it runs.
+  EXPECT_TRUE(first.starts_with("{\"t\":0.500,\"state\":\"RUN\"")) << first;
+  EXPECT_NE(mon.output.find("safety: "), std::string::npos) << mon.output;
+
+  const std::string other = (tmp.path() / "other.yaml").string();
+  std::ifstream src(config);
+  std::string text((std::istreambuf_iterator<char>(src)), std::istreambuf_iterator<char>());
+  text.replace(text.find("resolution: 0.025"), 17, "resolution: 0.05");
+  std::ofstream(other) << text;
+  const Result bad = run("monitor " + other + " --world " + world + " --duration 1");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find(world), std::string::npos) << bad.output;
+  EXPECT_EQ(bad.output.find("RUN"), std::string::npos) << bad.output;
 }
 
 }  // namespace

@@ -57,7 +57,9 @@ TEST(ModuleRegistry, KnowsEachModulesParameters) {
   EXPECT_EQ(r.params(ModuleKind::processor, "thermal_filter"),
             (std::vector<std::string>{"lo", "hi"}));
   EXPECT_EQ(r.params(ModuleKind::inserter, "depth_image"),
-            (std::vector<std::string>{"min_depth", "max_depth"}));
+            (std::vector<std::string>{"min_depth", "max_depth", "points"}));
+  EXPECT_EQ(r.params(ModuleKind::inserter, "laser_scan"),
+            (std::vector<std::string>{"range_min", "range_max", "points"}));
   EXPECT_EQ(r.params(ModuleKind::inserter, "occupancy_rays"),
             (std::vector<std::string>{"max_range", "occupancy", "stop_after_cleared"}));
   EXPECT_TRUE(r.params(ModuleKind::inserter, "no_such").empty());

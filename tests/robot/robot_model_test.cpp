@@ -64,7 +64,7 @@ TEST(RobotModel, TheUrdfChainGivesTheDhCodesLinkPosesOverAThousandJointVectors) 
     sim::JointAngles q;
     for (double& a : q) a = angle(rng);
     m.link_poses(q, T);
-    const auto dh = arm.link_poses(q);
+    const auto dh = arm.dh_link_poses(q);
     // URDF link i+1 is DH frame i turned by q_{i+1} about its z; the flange is DH frame 6.
     for (std::size_t i = 0; i < 6; ++i) {
       const Eigen::Isometry3d unturned =

@@ -7,7 +7,9 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
+#include "sensorclouds/sim/cell.hpp"
 #include "sensorclouds/sim/cell_layout.hpp"
 
 namespace sc::sim {
@@ -224,6 +226,48 @@ TEST(Arm, RejectsABadSpec) {
   spec = cell_arm_spec();
   spec.period_s = 0.0;
   EXPECT_THROW(Arm{spec}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace sc::sim
+
+namespace sc::sim {
+namespace {
+
+// The arm's frames come from the shipped URDF through orocos-kdl; the DH product they were
+// written from must give the same frames (position and orientation) at any angles.
+TEST(ArmKinematics, UrdfChainGivesTheDhFrames) {
+  const Arm arm;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> angle(-3.1, 3.1);
+  double worst = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    JointAngles q;
+    for (double& a : q) a = angle(rng);
+    const auto urdf = arm.link_poses(q);
+    const auto dh = arm.dh_link_poses(q);
+    for (std::size_t k = 0; k < urdf.size(); ++k) {
+      worst = std::max(worst, (urdf[k].matrix() - dh[k].matrix()).cwiseAbs().maxCoeff());
+    }
+  }
+  EXPECT_LT(worst, 1e-9);
+}
+
+// The cell's arm runs its programme through the controller: a protective stop sent at 1 s
+// freezes it (after the reaction and stop times) where the free programme moves on, and the
+// tool's speed is then 0.
+TEST(CellArm, FollowsItsControllersCommands) {
+  const RobotCell cell;
+  const RobotCell free_cell;
+  EXPECT_EQ(cell.joint_angles(0.7), free_cell.arm().joint_angles(0.7));
+  cell.controller().send({robot::MotionCommand::protective_stop, 0.0, 1.0});
+  const JointAngles at_2 = cell.joint_angles(2.0), at_3 = cell.joint_angles(3.0);
+  EXPECT_EQ(at_2, at_3);
+  EXPECT_NE(free_cell.joint_angles(2.0), free_cell.joint_angles(3.0));
+  EXPECT_EQ(cell.tool_speed(2.5), 0.0);
+  EXPECT_GT(free_cell.tool_speed(0.5), 0.05);
+  // Before the command took effect the two agree.
+  EXPECT_EQ(cell.joint_angles(1.05), free_cell.joint_angles(1.05));
 }
 
 }  // namespace

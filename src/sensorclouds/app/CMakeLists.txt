@@ -4,9 +4,11 @@ find_package(yaml-cpp REQUIRED)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 
-# The demo's application, compiled in so the binary runs from any directory.
+# The demo's applications, compiled in so the binary runs from any directory.
 sc_embed_text(${PROJECT_SOURCE_DIR}/configs/cell.yaml SC_CELL_YAML_TEXT embedded_cell.cpp.in
               ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp)
+sc_embed_text(${PROJECT_SOURCE_DIR}/configs/monitor.yaml SC_MONITOR_YAML_TEXT embedded_monitor.cpp.in
+              ${CMAKE_CURRENT_BINARY_DIR}/embedded_monitor.cpp)
 
 add_library(sc_app
   application.cpp
@@ -17,9 +19,12 @@ add_library(sc_app
   recorder.cpp
   registry.cpp
   runner.cpp
+  scan.cpp
+  safety_config.cpp
   sources.cpp
   yaml_reader.cpp
-  ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp)
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/embedded_monitor.cpp)
 target_include_directories(sc_app PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(sc_app PUBLIC sc_core sc_io sc_sim yaml-cpp fmt::fmt Threads::Threads
+target_link_libraries(sc_app PUBLIC sc_core sc_io sc_sim sc_safety sc_robot yaml-cpp fmt::fmt Threads::Threads
                       PRIVATE sc_flags)

@@ -1,5 +1,8 @@
 #include "sensorclouds/app/application.hpp"
 
+#include "sensorclouds/app/safety_config.hpp"
+#include "sensorclouds/io/world_file.hpp"
+
 #include <fmt/core.h>
 
 #include <cmath>
@@ -107,30 +110,6 @@ Eigen::Isometry3d parse_pose_matrix(const YamlValue& v) {
 
 /// position + rpy_deg (roll about x, then pitch about y, then yaw about z, all in the parent
 /// frame) or quaternion [w, x, y, z].
-Eigen::Isometry3d parse_offset(const YamlMap& m) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  if (const auto p = m.find("position")) {
-    const std::vector<double> xyz = p->as_doubles(3);
-    T.translation() = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
-  }
-  const auto rpy = m.find("rpy_deg");
-  const auto q = m.find("quaternion");
-  if (rpy && q) q->fail("give rpy_deg or quaternion, not both");
-  if (rpy) {
-    const std::vector<double> a = rpy->as_doubles(3);
-    T.linear() = (Eigen::AngleAxisd(a[2] * kDeg, Eigen::Vector3d::UnitZ()) *
-                  Eigen::AngleAxisd(a[1] * kDeg, Eigen::Vector3d::UnitY()) *
-                  Eigen::AngleAxisd(a[0] * kDeg, Eigen::Vector3d::UnitX()))
-                     .toRotationMatrix();
-  }
-  if (q) {
-    const std::vector<double> w = q->as_doubles(4);
-    Eigen::Quaterniond quat(w[0], w[1], w[2], w[3]);
-    if (!(quat.norm() > 1e-6)) q->fail("the quaternion has zero length");
-    T.linear() = quat.normalized().toRotationMatrix();
-  }
-  return T;
-}
 
 std::string fmt_vec(const Eigen::Vector3d& v) {
   return fmt::format("({:.3f}, {:.3f}, {:.3f})", v.x(), v.y(), v.z());
@@ -189,7 +168,7 @@ struct Application::Loader {
 
   CellDevices& cell() {
     if (!app.cell_devices_) {
-      app.robot_cell_ = std::make_unique<sim::RobotCell>();
+      app.robot_cell_ = std::make_unique<sim::RobotCell>(robot::ControllerParams{}, !options.empty_cell);
       app.cell_devices_ = std::make_unique<CellDevices>(*app.robot_cell_, seed);
     }
     return *app.cell_devices_;
@@ -390,17 +369,30 @@ struct Application::Loader {
       if (const auto link = mount.find("link")) {
         const std::string link_name = link->as_string();
         const auto index = link_index(link_name);
-        if (!index) {
+        const sim::RobotCell* rc = &cell().cell();
+        const auto urdf_link = rc->arm().model().link_index(link_name);
+        if (!index && !urdf_link) {
           link->fail(fmt::format(
-              "unknown link '{}' (expected base, link1 .. link5, flange or tool)", link_name));
+              "unknown link '{}' (expected base, link1 .. link5, flange, tool or a link of the "
+              "arm's URDF: shoulder_link, upper_arm_link, forearm_link, wrist_1_link, "
+              "wrist_2_link, wrist_3_link)",
+              link_name));
         }
-        if (!app.arm_) app.arm_ = std::make_unique<sim::Arm>();
-        const sim::Arm* arm = app.arm_.get();
-        const int i = *index;
-        dev.set_pose_source([arm, i, offset](double t) -> Eigen::Isometry3d {
-          if (i == 7) return arm->T_world_tool(arm->joint_angles(t)) * offset;
-          return arm->link_poses(t)[static_cast<std::size_t>(i)] * offset;
-        });
+        // The arm's pose at the frame's time, from the cell's controller (so a device on the
+        // arm slows and stops with it).
+        if (index) {
+          const int i = *index;
+          dev.set_pose_source([rc, i, offset](double t) -> Eigen::Isometry3d {
+            if (i == 7) return rc->arm().T_world_tool(rc->joint_angles(t)) * offset;
+            return rc->arm_link_poses(t)[static_cast<std::size_t>(i)] * offset;
+          });
+        } else {
+          const std::size_t k = *urdf_link;
+          dev.set_pose_source([rc, k, offset](double t) -> Eigen::Isometry3d {
+            const sim::JointAngles q = rc->joint_angles(t);
+            return rc->arm().spec().T_world_base * rc->arm().model().link_pose(q, k) * offset;
+          });
+        }
         d.mount =
             fmt::format("on the arm's {}, offset {}", link_name, fmt_vec(offset.translation()));
       } else {
@@ -419,6 +411,88 @@ struct Application::Loader {
     for (const YamlValue& item : items) registry.make_inserter(item, dev);
     app.cloud_->add_device(dev);
     app.devices_.push_back(std::move(d));
+  }
+
+  // The robot and the safety monitor: its Deviation processors join the pipeline before it is
+  // built, and it finds their fields after.
+  void safety(const YamlMap& root) {
+    const auto section = root.find("safety");
+    if (!section) {
+      if (const auto r = root.find("robot")) r->fail("a robot is watched by a safety: section");
+      return;
+    }
+    const auto path = [this](const std::string& p) { return input_path(p); };
+    const RobotConfig rc = root.find("robot") ? parse_robot(*root.find("robot"), path) : RobotConfig{};
+    const SafetyConfig sc = parse_safety(*section, path);
+    const sim::RobotCell& rcell = cell().cell();  // the only robot connection so far
+    const robot::RobotModel* model = &rcell.arm().model();
+    if (!rc.urdf.empty()) {
+      try {
+        app.robot_model_ = std::make_unique<robot::RobotModel>(
+            robot::RobotModel::from_urdf_file(rc.urdf));
+      } catch (const robot::RobotModelError& e) {
+        rc.urdf_value->fail(e.what());
+      }
+      if (app.robot_model_->joint_count() != rcell.controller().joint_count()) {
+        rc.urdf_value->fail(fmt::format(
+            "{}: the chain has {} movable joints, the robot connection {}", rc.urdf.string(),
+            app.robot_model_->joint_count(), rcell.controller().joint_count()));
+      }
+      model = app.robot_model_.get();
+    }
+    safety::MonitorRobot mr;
+    mr.model = model;
+    mr.connection = &rcell.controller();
+    mr.T_world_base = rcell.arm().spec().T_world_base;
+    mr.link_radius_m = rc.link_radius_m;
+    mr.tool_length_m = rc.tool_length_m;
+    mr.margin_m = rc.margin_m;
+    mr.max_speed_mps = rc.max_speed_mps;
+
+    std::vector<safety::MonitorSensor> sensors;
+    for (const SafetySensorConfig& s : sc.sensors) {
+      std::optional<std::size_t> index;
+      for (std::size_t i = 0; i < app.devices_.size(); ++i) {
+        if (app.devices_[i].device->name() == s.device) index = i;
+      }
+      if (!index) s.where.fail(fmt::format("no device is named '{}'", s.device));
+      double period = s.period_s.value_or(0.0);
+      if (!s.period_s) {
+        const std::optional<double> rate = app.devices_[*index].source->rate_hz();
+        if (!rate) s.where.fail(fmt::format("give the period of '{}': its source has no rate", s.device));
+        period = 1.0 / *rate;
+      }
+      safety::MonitorSensor ms{s.device, s.points_field, "roi_" + s.device, period, {}, {}, {}};
+      const Device& dev = *app.devices_[*index].device;
+      ms.position_m = dev.pose_at(0.0).translation();
+      if (dev.intrinsics() && dev.intrinsics()->valid()) {
+        const PinholeIntrinsics& k = *dev.intrinsics();
+        ms.camera = safety::CameraGeometry{
+            static_cast<double>(k.width), static_cast<double>(k.height),
+            2.0 * std::atan(0.5 * k.width / k.fx), 2.0 * std::atan(0.5 * k.height / k.fy)};
+      } else if (dev.laser()) {
+        ms.laser_increment_rad = dev.laser()->angle_increment_rad;
+      }
+      sensors.push_back(std::move(ms));
+      app.monitor_devices_.push_back(*index);
+    }
+    app.monitor_frames_.resize(sensors.size());
+
+    std::shared_ptr<const safety::StaticWorld> world;
+    const std::filesystem::path world_path = options.world.empty() ? sc.world : options.world;
+    if (!world_path.empty()) {
+      const Grid& grid = app.cloud_->grid();
+      const io::WorldFile file = io::read_world(world_path, grid);  // FileError says why not
+      world = std::make_shared<const safety::StaticWorld>(grid, file.voxels, sc.tolerance_m);
+    }
+    try {
+      app.monitor_ = std::make_unique<safety::Monitor>(sc.regions, std::move(sensors), mr,
+                                                      std::move(world), sc.params);
+    } catch (const std::invalid_argument& e) {
+      section->fail(e.what());
+    }
+    for (std::size_t s = 0; s < sc.sensors.size(); ++s)
+      app.cloud_->register_processor(app.monitor_->deviation(s));
   }
 
   void outputs(const YamlMap& root) {
@@ -468,7 +542,8 @@ struct Application::Loader {
   void load(const YamlValue& root_value) {
     if (root_value.node().IsNull()) root_value.fail("the file is empty");
     const YamlMap root(
-        root_value, {"name", "grid", "options", "devices", "aggregators", "processors", "outputs"});
+        root_value, {"name", "grid", "options", "devices", "aggregators", "processors", "outputs",
+                     "robot", "safety"});
     grid_and_options(root);
     const YamlValue devices = root.at("devices");
     const std::vector<YamlValue> items = devices.items();
@@ -482,10 +557,18 @@ struct Application::Loader {
       ProcessorContext context{*app.cloud_, app.exports_, active_capacity};
       for (const YamlValue& item : p->items()) registry.make_processor(item, context);
     }
+    safety(root);
     try {
       app.cloud_->build_pipeline();
     } catch (const BuildError& e) {
       throw ConfigError(app.file_, fmt::format("the pipeline cannot be built: {}", e.what()));
+    }
+    if (app.monitor_) {
+      try {
+        app.monitor_->attach(app.cloud_->pipeline());
+      } catch (const std::invalid_argument& e) {
+        root.at("safety").fail(e.what());
+      }
     }
     outputs(root);
   }

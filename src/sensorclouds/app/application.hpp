@@ -36,6 +36,7 @@
 #include "sensorclouds/app/registry.hpp"
 #include "sensorclouds/app/sources.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
+#include "sensorclouds/safety/monitor.hpp"
 #include "sensorclouds/sim/arm.hpp"
 #include "sensorclouds/sim/cell.hpp"
 
@@ -46,6 +47,8 @@ struct LoadOptions {
   std::optional<std::uint64_t> seed;         // overrides options.seed (the simulated cell's noise)
   std::filesystem::path replay_dir;          // non-empty: every device replays this frame log
   const ModuleRegistry* registry = nullptr;  // null: the built-in modules
+  std::filesystem::path world;               // non-empty: overrides safety.world
+  bool empty_cell = false;                   // the simulated cell without its person (scan)
 };
 
 /// A device of the application and where its frames come from.
@@ -99,6 +102,14 @@ class Application {
   double rate_hz() const { return rate_hz_; }
   /// The simulated cell, when a device uses it.
   CellDevices* cell_devices() { return cell_devices_.get(); }
+  const sim::RobotCell* robot_cell() const { return robot_cell_.get(); }
+  /// The safety monitor, when the file has a safety: section.
+  safety::Monitor* monitor() { return monitor_.get(); }
+  const safety::Monitor* monitor() const { return monitor_.get(); }
+  /// The index in devices() of each of the monitor's sensors.
+  std::span<const std::size_t> monitor_devices() const { return monitor_devices_; }
+  /// Room for the monitor's per-sensor frames each cycle (no allocation in the cycle).
+  std::span<safety::SensorFrame> monitor_frames() { return monitor_frames_; }
 
   /// The application: devices with their sources, mounts and inserters, then the built
   /// pipeline (Pipeline::describe()) and the outputs.
@@ -112,11 +123,14 @@ class Application {
   double rate_hz_ = 30.0;
   std::unique_ptr<sim::RobotCell> robot_cell_;
   std::unique_ptr<CellDevices> cell_devices_;
-  std::unique_ptr<sim::Arm> arm_;  // for devices mounted on a link
   std::vector<std::unique_ptr<Device>> owned_devices_;
   std::vector<AppDevice> devices_;
   std::vector<NamedExport> exports_;
   Outputs outputs_;
+  std::unique_ptr<robot::RobotModel> robot_model_;  // a URDF the file names
+  std::unique_ptr<safety::Monitor> monitor_;
+  std::vector<std::size_t> monitor_devices_;
+  std::vector<safety::SensorFrame> monitor_frames_;
   std::unique_ptr<SensorCloud> cloud_;  // last: destroyed before the devices it points to
 };
 

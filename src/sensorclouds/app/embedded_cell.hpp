@@ -1,4 +1,5 @@
-// configs/cell.yaml, compiled into the library (the `demo` command's application).
+// configs/cell.yaml and configs/monitor.yaml, compiled into the library (the `demo` command's
+// applications).
 #pragma once
 
 #include <string_view>
@@ -6,5 +7,6 @@
 namespace sc::app {
 
 std::string_view embedded_cell_yaml();
+std::string_view embedded_monitor_yaml();
 
 }  // namespace sc::app

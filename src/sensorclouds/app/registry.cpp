@@ -39,6 +39,7 @@ template <class I>
 I depth_inserter(const ModuleEntry& e, const Device& device, std::string_view module) {
   I inserter(intrinsics_of(e, device, module), e.params.real("min_depth", 0.0f),
              e.params.real("max_depth", 1e9f));
+  inserter.points_field = e.params.text("points", inserter.points_field);
   if (!(inserter.max_depth_m > inserter.min_depth_m))
     e.params.at("max_depth").fail("max_depth must be greater than min_depth");
   return inserter;
@@ -79,13 +80,13 @@ ModuleRegistry make_builtin() {
   r.add_inserter("hits", {"occupancy"}, [](const ModuleEntry& e, Device& d) {
     d.register_inserter(HitsInserter{.occupancy_field = e.params.text("occupancy", "occupancy")});
   });
-  r.add_inserter("depth_image", {"min_depth", "max_depth"}, [](const ModuleEntry& e, Device& d) {
+  r.add_inserter("depth_image", {"min_depth", "max_depth", "points"}, [](const ModuleEntry& e, Device& d) {
     d.register_inserter(depth_inserter<DepthImageInserter>(e, d, "depth_image"));
   });
-  r.add_inserter("rgbd", {"min_depth", "max_depth"}, [](const ModuleEntry& e, Device& d) {
+  r.add_inserter("rgbd", {"min_depth", "max_depth", "points"}, [](const ModuleEntry& e, Device& d) {
     d.register_inserter(depth_inserter<RgbdInserter>(e, d, "rgbd"));
   });
-  r.add_inserter("laser_scan", {"range_min", "range_max"}, [](const ModuleEntry& e, Device& d) {
+  r.add_inserter("laser_scan", {"range_min", "range_max", "points"}, [](const ModuleEntry& e, Device& d) {
     if (!d.laser()) {
       e.entry.fail(fmt::format(
           "inserter 'laser_scan' needs the laser geometry of device '{}', which has none",
@@ -94,6 +95,7 @@ ModuleRegistry make_builtin() {
     LaserScanInserter inserter(*d.laser());
     inserter.range_min_m = e.params.real("range_min", inserter.range_min_m);
     inserter.range_max_m = e.params.real("range_max", inserter.range_max_m);
+    inserter.points_field = e.params.text("points", inserter.points_field);
     if (!(inserter.range_max_m > inserter.range_min_m))
       e.entry.fail("range_max must be greater than range_min");
     d.register_inserter(inserter);

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <exception>
 #include <memory>
@@ -85,7 +86,12 @@ bool sleep_until(SteadyClock::time_point when, const std::atomic<bool>& halt,
 class CycleOutputs {
  public:
   CycleOutputs(const Application& app, const std::filesystem::path& events_override,
-               const std::filesystem::path& record_dir) {
+               const std::filesystem::path& record_dir,
+               const std::filesystem::path& state_events = {}) {
+    if (!state_events.empty()) {
+      state_events_ = std::fopen(state_events.c_str(), "w");
+      if (state_events_ == nullptr) throw io::FileError(state_events, "cannot create the file");
+    }
     const std::filesystem::path events =
         events_override.empty() ? app.outputs().events : events_override;
     if (!events.empty()) events_ = std::make_unique<EventsWriter>(events);
@@ -93,7 +99,13 @@ class CycleOutputs {
     next_export_.assign(app.outputs().exports.size(), 0.0);
   }
 
-  void after_cycle(const Application& app, const CycleReport& report, double wall_s) {
+  void after_cycle(Application& app, const CycleReport& report, double wall_s) {
+    if (state_events_ != nullptr && app.monitor() != nullptr && app.monitor()->verdict().changed) {
+      const std::string_view line = app.monitor()->event_json(report.stamp_s());
+      std::fwrite(line.data(), 1, line.size(), state_events_);
+      std::fputc('\n', state_events_);
+      std::fflush(state_events_);
+    }
     if (recorder_) recorder_->record(app, report, wall_s);
     if (events_) events_->write(report, app.pipeline());
     const auto& exports = app.outputs().exports;
@@ -107,13 +119,40 @@ class CycleOutputs {
   void close() {
     if (recorder_) recorder_->close();
     events_.reset();
+    if (state_events_ != nullptr) std::fclose(state_events_);
+    state_events_ = nullptr;
   }
+  ~CycleOutputs() {
+    if (state_events_ != nullptr) std::fclose(state_events_);
+  }
+  CycleOutputs(const CycleOutputs&) = delete;
+  CycleOutputs& operator=(const CycleOutputs&) = delete;
 
  private:
   std::unique_ptr<EventsWriter> events_;
   std::unique_ptr<Recorder> recorder_;
   std::vector<double> next_export_;
+  std::FILE* state_events_ = nullptr;
 };
+
+// The safety monitor around a cycle: the robot and regions placed before, the evaluation and
+// the decision after (with the frames the cycle took).
+void monitor_before(Application& app, double t) {
+  if (safety::Monitor* m = app.monitor()) m->before_cycle(t);
+}
+
+void monitor_after(Application& app, const CycleReport& report, double t) {
+  safety::Monitor* m = app.monitor();
+  if (m == nullptr) return;
+  const std::span<safety::SensorFrame> frames = app.monitor_frames();
+  const std::span<const std::size_t> index = app.monitor_devices();
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const DeviceCycle& d = report.devices()[index[i]];
+    frames[i] = {d.took, d.stamp_s, d.sequence};
+  }
+  const double cycle_s = static_cast<double>(app.pipeline().timing(StageId::cycle).last_ns()) * 1e-9;
+  m->after_cycle(t, frames, cycle_s);
+}
 
 void fill_frames(const CycleReport& report, RunSummary& s) {
   s.frames.clear();
@@ -127,7 +166,7 @@ constexpr double kCyclePhaseS = 0.002;
 
 RunSummary run(Application& app, const RunOptions& options) {
   const double rate = options.rate_hz > 0.0 ? options.rate_hz : app.rate_hz();
-  CycleOutputs outputs(app, options.events, options.record_dir);
+  CycleOutputs outputs(app, options.events, options.record_dir, options.state_events);
   CycleReport report(app);
   RunSummary summary;
 
@@ -191,10 +230,12 @@ RunSummary run(Application& app, const RunOptions& options) {
           t = static_cast<double>(k) / rate;
         }
       }
+      monitor_before(app, t);
       app.pipeline().execute();
       ++summary.cycles;
       summary.sim_s = t;
       report.update(app, t);
+      monitor_after(app, report, t);
       outputs.after_cycle(app, report, Seconds(SteadyClock::now() - start).count());
       if (options.on_cycle) options.on_cycle(app, report);
       const auto now = SteadyClock::now();
@@ -235,7 +276,7 @@ RunSummary replay(Application& app, const std::filesystem::path& dir,
       throw std::invalid_argument("replay needs an application loaded with load_recording()");
     devices[d.device->name()] = {source, d.device};
   }
-  CycleOutputs outputs(app, options.events, {});
+  CycleOutputs outputs(app, options.events, {}, options.state_events);
   CycleReport report(app);
   RunSummary summary;
   const std::atomic<bool> never{false};
@@ -255,10 +296,12 @@ RunSummary replay(Application& app, const std::filesystem::path& dir,
       }
       it->second.first->publish_sequence(*it->second.second, sequence);
     }
+    monitor_before(app, c.stamp_s);
     app.pipeline().execute();
     ++summary.cycles;
     summary.sim_s = c.stamp_s;
     report.update(app, c.stamp_s);
+    monitor_after(app, report, c.stamp_s);
     outputs.after_cycle(app, report, Seconds(SteadyClock::now() - start).count());
     if (options.on_cycle) options.on_cycle(app, report);
     const auto now = SteadyClock::now();

@@ -31,6 +31,7 @@ struct RunOptions {
   bool stepped = false;
   std::filesystem::path record_dir;         // non-empty: record into this folder
   std::filesystem::path events;             // non-empty: overrides outputs.events
+  std::filesystem::path state_events;       // non-empty: the monitor's state changes, JSON lines
   const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT) to stop after a cycle
   /// After every cycle (the pipeline's state is that cycle's).
   std::function<void(const Application&, const CycleReport&)> on_cycle;
@@ -53,6 +54,7 @@ RunSummary run(Application& app, const RunOptions& options);
 struct ReplayOptions {
   bool fast = false;             // as fast as possible instead of the recorded pace
   std::filesystem::path events;  // non-empty: overrides outputs.events
+  std::filesystem::path state_events;
   const std::atomic<bool>* stop = nullptr;
   std::function<void(const Application&, const CycleReport&)> on_cycle;
   /// About once a second: cycles done, cycles in all, cycle rate.

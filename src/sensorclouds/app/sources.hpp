@@ -27,6 +27,8 @@ class Source {
   virtual std::string describe() const = 0;
   /// When the next frame is due, or nullopt once the source has no more frames.
   virtual std::optional<double> next_time() const = 0;
+  /// Frames per second, where the source has a fixed rate (the monitor's staleness rule).
+  virtual std::optional<double> rate_hz() const { return std::nullopt; }
   /// Fills and publishes the next frame, then advances.
   virtual void publish_next(Device& device) = 0;
   /// Real-time producers: how long before its timestamp the next frame is prepared (0: it is
@@ -57,6 +59,7 @@ class SimSource final : public Source {
  public:
   SimSource(CellDevices& cell, Device& device);
   std::string describe() const override;
+  std::optional<double> rate_hz() const override { return rate_hz_; }
   std::optional<double> next_time() const override;
   void publish_next(Device& device) override;
   double lead_s() const override { return 0.5 / rate_hz_; }
@@ -92,6 +95,7 @@ class CloudFilesSource final : public Source {
                    bool loop);
   const SourceGeometry& geometry() const { return geometry_; }
   std::string describe() const override;
+  std::optional<double> rate_hz() const override { return rate_hz_; }
   std::optional<double> next_time() const override;
   void publish_next(Device& device) override;
   void skip_to(double t) override;
@@ -119,6 +123,7 @@ class DepthSequenceSource final : public Source {
                       std::optional<PinholeIntrinsics> intrinsics);
   const SourceGeometry& geometry() const { return geometry_; }
   std::string describe() const override;
+  std::optional<double> rate_hz() const override { return rate_hz_; }
   std::optional<double> next_time() const override;
   void publish_next(Device& device) override;
   void skip_to(double t) override;

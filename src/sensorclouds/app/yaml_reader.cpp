@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace sc::app {
 namespace {
@@ -185,6 +186,31 @@ std::vector<std::string> YamlMap::texts(std::string_view key,
                                         const std::vector<std::string>& fallback) const {
   const auto v = find(key);
   return v ? v->as_strings() : fallback;
+}
+
+Eigen::Isometry3d parse_offset(const YamlMap& m) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  if (const auto p = m.find("position")) {
+    const std::vector<double> xyz = p->as_doubles(3);
+    T.translation() = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+  }
+  const auto rpy = m.find("rpy_deg");
+  const auto q = m.find("quaternion");
+  if (rpy && q) q->fail("give rpy_deg or quaternion, not both");
+  if (rpy) {
+    const std::vector<double> a = rpy->as_doubles(3);
+    T.linear() = (Eigen::AngleAxisd(a[2] * (std::numbers::pi / 180.0), Eigen::Vector3d::UnitZ()) *
+                  Eigen::AngleAxisd(a[1] * (std::numbers::pi / 180.0), Eigen::Vector3d::UnitY()) *
+                  Eigen::AngleAxisd(a[0] * (std::numbers::pi / 180.0), Eigen::Vector3d::UnitX()))
+                     .toRotationMatrix();
+  }
+  if (q) {
+    const std::vector<double> w = q->as_doubles(4);
+    Eigen::Quaterniond quat(w[0], w[1], w[2], w[3]);
+    if (!(quat.norm() > 1e-6)) q->fail("the quaternion has zero length");
+    T.linear() = quat.normalized().toRotationMatrix();
+  }
+  return T;
 }
 
 }  // namespace sc::app

@@ -4,6 +4,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Geometry>
+
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -81,5 +83,9 @@ class YamlMap {
  private:
   YamlValue value_;
 };
+
+/// A pose from `position: [x, y, z]` and `rpy_deg: [roll, pitch, yaw]` (about fixed x, y, z) or
+/// `quaternion: [w, x, y, z]`; identity where absent.
+Eigen::Isometry3d parse_offset(const YamlMap& m);
 
 }  // namespace sc::app

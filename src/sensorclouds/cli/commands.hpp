@@ -17,6 +17,9 @@ Command add_demo(CLI::App& app);
 Command add_run(CLI::App& app);
 Command add_replay(CLI::App& app);
 Command add_describe(CLI::App& app);
+/// `scan CONFIG.yaml --out W.scw` and `monitor CONFIG.yaml --world W.scw`: the safety monitor.
+Command add_scan(CLI::App& app);
+Command add_monitor(CLI::App& app);
 /// `sensorclouds bench`: our cycle against PCL and OctoMap (bench_command.cpp).
 Command add_bench(CLI::App& app);
 

@@ -1,6 +1,12 @@
-// sensorclouds demo: the paper's Listing 1 cell (configs/cell.yaml, compiled in) on the
-// simulated robot cell's RGB-D camera, laser scanner and thermal camera, in real time.
+// sensorclouds demo: the safety monitor's whole story in the simulated robot cell
+// (configs/monitor.yaml, compiled in): the empty cell's static world is scanned over one arm
+// programme, then, in real time, the person walks in, the arm slows and stops, the person
+// leaves and the arm resumes.
 #include <fmt/core.h>
+
+#include <filesystem>
+#include <system_error>
+#include <unistd.h>
 
 #include "sensorclouds/app/application.hpp"
 #include "sensorclouds/app/embedded_cell.hpp"
@@ -13,18 +19,40 @@ Command add_demo(CLI::App& app) {
   auto o = std::make_shared<LiveOptions>();
   CLI::App* sub = app.add_subcommand(
       "demo",
-      "Run the simulated robot cell (RGB-D + laser + thermal, the thermal filter marking skin) "
-      "until Ctrl-C (or --duration)");
+      "The HRC safety monitor in the simulated robot cell (RGB-D + laser + thermal, a UR5 on "
+      "its controller): scan the static world, then watch a person walk in and out until Ctrl-C "
+      "(or --duration)");
   add_live_options(*sub, *o);
   sub->footer(
-      "The application is configs/cell.yaml, compiled in; `sensorclouds run` takes any such "
-      "file.\nExamples:\n  sensorclouds demo --duration 10\n"
-      "  sensorclouds demo --duration 5 --events events.jsonl --record cell_log\n"
-      "  sensorclouds replay cell_log --fast");
+      "The application is configs/monitor.yaml, compiled in; the person enters at 2 s, stands "
+      "by the arm from about 5.5 s to 10.5 s and is gone by 14 s (every 30 s). The world is "
+      "scanned into a temporary file first (about 9 s of data, as fast as possible).\n"
+      "Examples:\n  sensorclouds demo --duration 30\n"
+      "  sensorclouds demo --duration 30 --events events.jsonl\n"
+      "  sensorclouds demo --as-fast-as-possible --duration 30\n"
+      "Step by step with files: sensorclouds scan / sensorclouds monitor (see their --help).");
   return [o] {
-    const auto application = app::Application::load_text(
-        std::string(app::embedded_cell_yaml()), "cell.yaml (built in)", ".", load_options(*o));
-    fmt::print("{}", application->describe());
+    const std::string text(app::embedded_monitor_yaml());
+    const std::filesystem::path world =
+        std::filesystem::temp_directory_path() / fmt::format("sensorclouds-demo-{}.scw", ::getpid());
+    struct Remove {
+      std::filesystem::path p;
+      ~Remove() {
+        std::error_code ec;
+        std::filesystem::remove(p, ec);
+      }
+    } remove{world};
+    {
+      app::LoadOptions scan_load = load_options(*o);
+      scan_load.empty_cell = true;
+      const auto scanning = app::Application::load_text(text, "monitor.yaml (built in)", ".", scan_load);
+      fmt::print("1. scanning the empty cell's static world over one arm programme\n");
+      scan_live(*scanning, {}, world);
+    }
+    app::LoadOptions l = load_options(*o);
+    l.world = world;
+    const auto application = app::Application::load_text(text, "monitor.yaml (built in)", ".", l);
+    fmt::print("2. monitoring: every change of state below, the live state on the status line\n");
     return run_live(*application, *o);
   };
 }

@@ -11,6 +11,7 @@
 #include <map>
 
 #include "sensorclouds/cli/commands.hpp"
+#include "sensorclouds/io/world_file.hpp"
 
 namespace sc::cli {
 namespace {
@@ -41,6 +42,13 @@ class StatusPrinter {
   }
   void finish() {
     if (tty_ && printed_) fmt::print(stderr, "\n");
+    printed_ = false;
+  }
+  // A line that stays (a state change), printed above the status line.
+  void event(const std::string& line) {
+    if (tty_ && printed_) fmt::print(stderr, "\r\x1b[K");
+    fmt::print("{}\n", line);
+    std::fflush(stdout);
   }
 
  private:
@@ -141,7 +149,9 @@ void add_live_options(CLI::App& sub, LiveOptions& o) {
   sub.add_flag("--as-fast-as-possible", o.as_fast_as_possible,
                "step simulated time by 1/rate per cycle, without threads or waiting "
                "(deterministic)");
-  sub.add_option("--events", o.events, "write one JSON line per cycle to this file");
+  sub.add_option("--events", o.events,
+                 "write one JSON line per cycle to this file (with a safety monitor: one per "
+                 "change of its state)");
   sub.add_option("--record", o.record,
                  "record every frame the cycles took into this folder (for `replay`)");
 }
@@ -152,6 +162,33 @@ app::LoadOptions load_options(const LiveOptions& o) {
   return l;
 }
 
+// The monitor's part of the status line and of the summary: its state, why, the arm's speed,
+// and how long each state lasted.
+class MonitorTrack {
+ public:
+  void add(const safety::Monitor& m, double t_s) {
+    if (last_t_s_ >= 0.0) seconds_[static_cast<int>(state_)] += t_s - last_t_s_;
+    last_t_s_ = t_s;
+    state_ = m.state();
+    if (m.verdict().changed) ++changes_;
+  }
+  static std::string line(const safety::Monitor& m) {
+    const safety::Verdict& v = m.verdict();
+    return fmt::format("{}{}{} | arm {:.2f} m/s", safety::name_of(v.state),
+                       v.reason.empty() ? "" : ": ", v.reason, m.robot_speed_mps());
+  }
+  std::string summary() const {
+    return fmt::format("safety: {} state changes; RUN {:.1f} s, SLOW {:.1f} s, STOP {:.1f} s\n",
+                       changes_, seconds_[0], seconds_[1], seconds_[2]);
+  }
+
+ private:
+  double seconds_[3] = {0.0, 0.0, 0.0};
+  double last_t_s_ = -1.0;
+  safety::SafetyState state_ = safety::SafetyState::stop;
+  std::uint64_t changes_ = 0;
+};
+
 int run_live(app::Application& a, const LiveOptions& o) {
   install_stop_handler();
   StatusPrinter printer;
@@ -161,18 +198,35 @@ int run_live(app::Application& a, const LiveOptions& o) {
   r.duration_s = o.duration_s;
   r.max_cycles = o.cycles;
   r.stepped = o.as_fast_as_possible;
-  r.events = o.events;
+  // With a monitor the events are its state changes; without, one line per cycle.
+  (a.monitor() != nullptr ? r.state_events : r.events) = o.events;
   r.record_dir = o.record;
   r.stop = &g_stop;
   FoundPeaks found;
-  r.on_cycle = [&](const app::Application&, const app::CycleReport& report) { found.add(report); };
+  MonitorTrack track;
+  r.on_cycle = [&](const app::Application& ap, const app::CycleReport& report) {
+    found.add(report);
+    if (const safety::Monitor* m = ap.monitor()) {
+      track.add(*m, report.stamp_s());
+      if (m->verdict().changed) {
+        printer.event(fmt::format("t {:7.3f} s  {}", report.stamp_s(), MonitorTrack::line(*m)));
+      }
+    }
+  };
   r.on_second = [&](const app::Application& ap, const app::CycleReport& report, double hz) {
-    printer.print(
-        status_line(ap.pipeline(), hz, fmt::format("{} | {}", found.take(), rates.text(report))));
+    const std::string status =
+        status_line(ap.pipeline(), hz, fmt::format("{} | {}", found.take(), rates.text(report)));
+    if (const safety::Monitor* m = ap.monitor()) {
+      printer.print(fmt::format("t {:.1f} s | {} | {}", report.stamp_s(), MonitorTrack::line(*m),
+                                status));
+    } else {
+      printer.print(status);
+    }
   };
   const app::RunSummary s = app::run(a, r);
   printer.finish();
   print_summary(a, s);
+  if (a.monitor() != nullptr) fmt::print("{}", track.summary());
   return kOk;
 }
 
@@ -200,6 +254,32 @@ int replay_live(const std::string& dir, bool fast, const std::string& events) {
   printer.finish();
   print_summary(*a, s);
   return kOk;
+}
+
+io::WorldFile scan_live(app::Application& a, app::ScanOptions options,
+                        const std::filesystem::path& out) {
+  StatusPrinter printer;
+  const auto start = std::chrono::steady_clock::now();
+  auto last = start - std::chrono::seconds(1);
+  options.on_progress = [&](std::uint64_t done, std::uint64_t total) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last < std::chrono::milliseconds(500) && done != total) return;
+    last = now;
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    const double eta = elapsed / static_cast<double>(done) * static_cast<double>(total - done);
+    printer.print(fmt::format("scan {}/{} cycles ({:.0f} %), ETA {} | voxels this cycle {}", done,
+                              total, 100.0 * static_cast<double>(done) / static_cast<double>(total),
+                              format_eta(eta), a.pipeline().active_voxels()));
+  };
+  const app::ScanResult r = app::scan(a, options);
+  printer.finish();
+  io::write_world(out, r.world);
+  fmt::print(
+      "static world: {} voxels from {} cycles ({:.2f} s of data; a voxel seen in {:.0f} % of them "
+      "or more, {} lone voxels removed as outliers) -> {}\n",
+      r.world.voxels.size(), r.cycles, options.until_s, 100.0 * options.min_fraction, r.outliers,
+      out.string());
+  return r.world;
 }
 
 }  // namespace sc::cli

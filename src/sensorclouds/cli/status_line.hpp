@@ -9,6 +9,7 @@
 #include "sensorclouds/app/application.hpp"
 #include "sensorclouds/app/cycle_report.hpp"
 #include "sensorclouds/app/runner.hpp"
+#include "sensorclouds/app/scan.hpp"
 #include "sensorclouds/core/pipeline.hpp"
 
 namespace sc::cli {
@@ -35,6 +36,10 @@ app::LoadOptions load_options(const LiveOptions& options);
 /// stderr is not a terminal) until the duration or Ctrl-C, then prints a summary on stdout
 /// with the full-cycle p50/p99/max. Returns the exit code.
 int run_live(app::Application& application, const LiveOptions& options);
+/// Scans the static world with progress and ETA on stderr, writes it to `out` and prints what it
+/// holds.
+io::WorldFile scan_live(app::Application& application, app::ScanOptions options,
+                        const std::filesystem::path& out);
 /// Replays a recording with progress and ETA on stderr.
 int replay_live(const std::string& dir, bool fast, const std::string& events);
 

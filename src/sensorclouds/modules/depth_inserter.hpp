@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "sensorclouds/core/contract.hpp"
@@ -50,6 +51,9 @@ struct DepthImageInserter {
   BackProjection projection;
   float min_depth_m = 0.0f;  // pixels nearer (or invalid) are not placed
   float max_depth_m = 1e9f;
+  std::string points_field = "points";  // e.g. "points_rgbd": a count of this sensor's alone
+
+  Bindings bindings() const { return {{"points", points_field}}; }
 
   DepthImageInserter() = default;
   explicit DepthImageInserter(const PinholeIntrinsics& k, float min_depth = 0.0f,

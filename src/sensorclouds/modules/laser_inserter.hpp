@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "sensorclouds/core/contract.hpp"
@@ -25,6 +26,9 @@ struct LaserScanInserter {
   double angle_increment_rad = 0.0;
   float range_min_m = 0.0f;
   float range_max_m = 1e9f;
+  std::string points_field = "points";  // e.g. "points_laser": a count of this sensor's alone
+
+  Bindings bindings() const { return {{"points", points_field}}; }
 
   LaserScanInserter() = default;
   explicit LaserScanInserter(const LaserGeometry& g)

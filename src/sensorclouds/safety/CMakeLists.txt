@@ -6,6 +6,7 @@ find_package(fmt REQUIRED)
 add_library(sc_safety
   cluster_count.cpp
   decision.cpp
+  monitor.cpp
   detection_capability.cpp
   region.cpp
   static_world.cpp

@@ -20,7 +20,7 @@ namespace sc::safety {
 
 /// The robot's body for one cycle, in the world frame; filled before the cycle, read by it.
 struct RobotBody {
-  static constexpr std::size_t kMaxCapsules = 32;
+  static constexpr std::size_t kMaxCapsules = 64;
   struct Link {
     Eigen::Vector3f a = Eigen::Vector3f::Zero(), b = Eigen::Vector3f::Zero();
     float radius_m = 0.0f;

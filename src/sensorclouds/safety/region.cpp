@@ -47,6 +47,8 @@ void validate(const RegionSpec& s) {
   if (s.density.min_points == 0) fail(s, "min_points must be at least 1");
   if (!(s.density.cluster_m > 0.0) || !std::isfinite(s.density.cluster_m))
     fail(s, "cluster size must be > 0");
+  if (s.detect_m && (!(*s.detect_m > 0.0) || !std::isfinite(*s.detect_m)))
+    fail(s, "the smallest object to detect must be > 0");
   if (s.ssm) {
     const SsmParams& p = *s.ssm;
     for (double v :

@@ -50,6 +50,10 @@ struct RegionSpec {
   Eigen::Isometry3d T_parent_region = Eigen::Isometry3d::Identity();  // world or link frame
   std::optional<SsmParams> ssm;  // grows the shape by S_p at the robot's speed
   Density density;
+  /// The smallest object to detect (0.07 a leg, 0.2 a body): each sensor's own threshold is then
+  /// the points it puts on such an object at the region's far side (detection capability), not
+  /// density.min_points; the fused model keeps the density.
+  std::optional<double> detect_m;
   int k = 1, n = 1;  // violated in k of the last n frames
 };
 

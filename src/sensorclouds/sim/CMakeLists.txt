@@ -19,4 +19,4 @@ add_library(sc_sim
   shapes.cpp
   thermal_camera.cpp)
 target_include_directories(sc_sim PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(sc_sim PUBLIC Eigen3::Eigen PRIVATE sc_flags)
+target_link_libraries(sc_sim PUBLIC sc_robot Eigen3::Eigen PRIVATE sc_flags)

@@ -78,7 +78,10 @@ ArmSpec cell_arm_spec() {
   return spec;
 }
 
-Arm::Arm(ArmSpec spec) : spec_(std::move(spec)), surfaces_(arm_surfaces()) {
+Arm::Arm(ArmSpec spec)
+    : spec_(std::move(spec)),
+      model_(std::make_shared<const robot::RobotModel>(robot::embedded_ur5())),
+      surfaces_(arm_surfaces()) {
   if (spec_.waypoints.empty() || !(spec_.period_s > 0.0)) {
     throw std::invalid_argument("sc::sim::Arm: needs at least one waypoint and a period > 0");
   }
@@ -125,6 +128,19 @@ JointAngles Arm::joint_angles(double t_s) const {
 }
 
 std::array<Eigen::Isometry3d, 7> Arm::link_poses(const JointAngles& q) const {
+  // URDF links: 0 base, 1 .. 6 shoulder_link .. wrist_3_link, 7 flange.
+  std::array<Eigen::Isometry3d, 8> urdf;
+  model_->link_poses(q, urdf);
+  std::array<Eigen::Isometry3d, 7> T;
+  T[0] = spec_.T_world_base * urdf[0];
+  for (std::size_t i = 1; i < 6; ++i) {
+    T[i] = spec_.T_world_base * urdf[i + 1] * Eigen::AngleAxisd(-q[i], Eigen::Vector3d::UnitZ());
+  }
+  T[6] = spec_.T_world_base * urdf[7];
+  return T;
+}
+
+std::array<Eigen::Isometry3d, 7> Arm::dh_link_poses(const JointAngles& q) const {
   std::array<Eigen::Isometry3d, 7> T;
   T[0] = spec_.T_world_base;
   for (std::size_t i = 0; i < 6; ++i) {
@@ -161,9 +177,9 @@ std::vector<Shape> Arm::shapes(const JointAngles& q) const {
   return out;
 }
 
-std::vector<Capsule> Arm::capsules(double t_s) const {
+std::vector<Capsule> Arm::capsules(const JointAngles& q) const {
   std::vector<Capsule> out;
-  for (const Shape& s : shapes(t_s)) {
+  for (const Shape& s : shapes(q)) {
     out.push_back(std::get<Capsule>(s.geometry));
   }
   return out;

@@ -2,6 +2,10 @@
 // A simulated 6-axis arm: UR5 kinematics, capsule links with warm joint motors, and a scripted
 // periodic pick-and-place motion.
 //
+// The link poses come from the shipped UR5 URDF (robot::embedded_ur5(): urdfdom and orocos-kdl),
+// the chain the safety monitor uses for the real robot. dh_link_poses() keeps the
+// Denavit-Hartenberg product the URDF was written from, as the reference tests hold it to.
+//
 // Kinematics use standard (distal) Denavit-Hartenberg parameters, Craig's T_{i-1,i} =
 // Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i), with Universal Robots' published UR5 values:
 //
@@ -20,7 +24,10 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstddef>
+#include <memory>
 #include <vector>
+
+#include "sensorclouds/robot/robot_model.hpp"
 
 #include "sensorclouds/sim/cell_surface.hpp"
 #include "sensorclouds/sim/shapes.hpp"
@@ -70,9 +77,16 @@ class Arm {
 
   const ArmSpec& spec() const { return spec_; }
 
+  // The programme: the joint angles at programme time t_s (the free-running arm's wall time;
+  // RobotCell runs it through a controller that may slow or stop it).
   JointAngles joint_angles(double t_s) const;
-  // T_world_link[i] for frames 0 (base) to 6 (flange).
+  // T_world_frame[i] for DH frames 0 (base) to 6 (flange), from the URDF chain: DH frame i is the
+  // URDF link after joint i turned back by q_i (the URDF's comment), frame 6 the flange.
   std::array<Eigen::Isometry3d, 7> link_poses(const JointAngles& q) const;
+  // The same from the DH parameters in spec().dh, the reference.
+  std::array<Eigen::Isometry3d, 7> dh_link_poses(const JointAngles& q) const;
+  // The URDF chain (base, shoulder_link .. wrist_3_link, flange), in the base frame.
+  const robot::RobotModel& model() const { return *model_; }
   std::array<Eigen::Isometry3d, 7> link_poses(double t_s) const;
   // The tool tip frame: the flange moved tool_length_m along its z.
   Eigen::Isometry3d T_world_tool(const JointAngles& q) const;
@@ -80,12 +94,14 @@ class Arm {
   // kShapeCount shapes, label robot, links first then motors.
   std::vector<Shape> shapes(const JointAngles& q) const;
   std::vector<Shape> shapes(double t_s) const { return shapes(joint_angles(t_s)); }
-  std::vector<Capsule> capsules(double t_s) const;
+  std::vector<Capsule> capsules(const JointAngles& q) const;
+  std::vector<Capsule> capsules(double t_s) const { return capsules(joint_angles(t_s)); }
   // Parallel to shapes(): links 26-30 C, motors 40-48 C.
   const std::array<Surface, kShapeCount>& surfaces() const { return surfaces_; }
 
  private:
   ArmSpec spec_;
+  std::shared_ptr<const robot::RobotModel> model_;
   std::array<Surface, kShapeCount> surfaces_;
 };
 

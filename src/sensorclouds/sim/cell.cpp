@@ -1,5 +1,6 @@
 #include "sensorclouds/sim/cell.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -7,6 +8,8 @@ namespace sc::sim {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
+// Where an absent person stands: far below the floor, out of every sensor's view.
+const Eigen::Vector3d kAway(0.0, 0.0, -50.0);
 
 std::vector<Surface> all_surfaces(const CellLayout& layout, const Arm& arm,
                                   const WalkingPerson& person) {
@@ -50,9 +53,16 @@ LaserScannerSpec cell_laser_scanner_spec() {
   return spec;
 }
 
-RobotCell::RobotCell()
-    : layout_(make_cell_layout()),
+RobotCell::RobotCell(const robot::ControllerParams& controller, bool person_present)
+    : person_present_(person_present),
+      layout_(make_cell_layout()),
       arm_(),
+      controller_(std::make_shared<robot::SimulatedController>(
+          [arm = arm_](double tau_s, std::span<double> q) {
+            const JointAngles a = arm.joint_angles(tau_s);
+            std::copy(a.begin(), a.end(), q.begin());
+          },
+          6, controller)),
       person_(),
       static_scene_(layout_.shapes),
       surfaces_(all_surfaces(layout_, arm_, person_)),
@@ -60,9 +70,54 @@ RobotCell::RobotCell()
       thermal_(cell_thermal_camera_spec(), static_scene_),
       laser_(cell_laser_scanner_spec(), static_scene_) {}
 
+JointAngles RobotCell::joint_angles(double t_s) const {
+  JointAngles q{};
+  controller_->joints_at(t_s, q);
+  return q;
+}
+
+double RobotCell::tool_speed(double t_s) const {
+  // The tool tip's velocity is J(q) qd; by central differences along the joint velocities.
+  const robot::JointState s = controller_->state_at(t_s);
+  JointAngles q{}, lo{}, hi{};
+  std::copy_n(s.q_rad.begin(), 6, q.begin());
+  constexpr double h = 1e-6;  // seconds along qd
+  for (std::size_t j = 0; j < 6; ++j) {
+    lo[j] = q[j] - h * s.qd_radps[j];
+    hi[j] = q[j] + h * s.qd_radps[j];
+  }
+  return (arm_.T_world_tool(hi).translation() - arm_.T_world_tool(lo).translation()).norm() /
+         (2.0 * h);
+}
+
+std::vector<Capsule> RobotCell::arm_capsules(double t_s) const {
+  return arm_.capsules(joint_angles(t_s));
+}
+
+std::vector<Capsule> RobotCell::person_capsules(double t_s) const {
+  std::vector<Capsule> out = person_.capsules(t_s);
+  if (!person_present_) {
+    for (Capsule& c : out) {
+      c.a += kAway;
+      c.b += kAway;
+    }
+  }
+  return out;
+}
+
 std::vector<Shape> RobotCell::moving_shapes(double t_s) const {
-  std::vector<Shape> shapes = arm_.shapes(t_s);
-  const std::vector<Shape> body = person_.shapes(t_s);
+  std::vector<Shape> shapes = arm_.shapes(joint_angles(t_s));
+  std::vector<Shape> body = person_.shapes(t_s);
+  if (!person_present_) {
+    for (Shape& s : body) {
+      if (auto* c = std::get_if<Capsule>(&s.geometry)) {
+        c->a += kAway;
+        c->b += kAway;
+      } else if (auto* sp = std::get_if<Sphere>(&s.geometry)) {
+        sp->centre += kAway;
+      }
+    }
+  }
   shapes.insert(shapes.end(), body.begin(), body.end());
   return shapes;
 }

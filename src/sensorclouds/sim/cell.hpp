@@ -5,8 +5,11 @@
 //
 // Shape ids are stable for the cell's lifetime: the static layout's first (cell_layout.hpp),
 // then the arm's Arm::kShapeCount shapes, then the person's kBodyPartCount. Every query takes
-// the time t_s; the arm repeats every 9 s, the person every 30 s, and every output is a pure
-// function of t_s (and, for sensor frames, of the generator's state).
+// the time t_s; the person repeats every 30 s. The arm runs its 9 s programme through the cell's
+// robot controller (robot::SimulatedController): at full speed unless a monitor sent it
+// commands, it is at the programme's angles at programme time t_s. Every output is a function of
+// t_s and of the commands sent (which change only the future, after the controller's reaction
+// time), and, for sensor frames, of the generator's state.
 //
 // Sensors (world frame: z up, floor z = 0, room x, y in [-3, 3]):
 //   RGB-D   640 x 480, 60 deg HFOV (fx = fy = 554.26), 30 Hz, at (2.0, 1.2, 2.8) looking down
@@ -18,11 +21,13 @@
 //           at the person's standing spot; sigma 0.1 C, ambient 22 C.
 
 #include <Eigen/Geometry>
+#include <limits>
 #include <memory>
 #include <random>
 #include <span>
 #include <vector>
 
+#include "sensorclouds/robot/simulated_controller.hpp"
 #include "sensorclouds/sim/arm.hpp"
 #include "sensorclouds/sim/cell_layout.hpp"
 #include "sensorclouds/sim/cell_rgbd_camera.hpp"
@@ -41,7 +46,10 @@ LaserScannerSpec cell_laser_scanner_spec();
 // render one frame per sensor at a time (different sensors may run on different threads).
 class RobotCell {
  public:
-  RobotCell();
+  // `person_present` false: the person stays away (below the floor, out of every view), as a
+  // cell is when its static world is scanned.
+  explicit RobotCell(const robot::ControllerParams& controller = {}, bool person_present = true);
+  bool person_present() const { return person_present_; }
 
   const CellLayout& layout() const { return layout_; }
   const Arm& arm() const { return arm_; }
@@ -69,6 +77,18 @@ class RobotCell {
   // Temperature and colour of every shape id (constant over time).
   std::span<const Surface> surfaces() const { return surfaces_; }
 
+  // The arm's controller: joint states out, the monitor's commands in. Thread-safe; commands
+  // sent through it change what every render and query of a later time sees.
+  robot::SimulatedController& controller() const { return *controller_; }
+  // The arm's joint angles at t_s, from the controller.
+  JointAngles joint_angles(double t_s) const;
+  // T_world_frame of the arm's DH frames 0 .. 6 at t_s (Arm::link_poses).
+  std::array<Eigen::Isometry3d, 7> arm_link_poses(double t_s) const {
+    return arm_.link_poses(joint_angles(t_s));
+  }
+  // The tool tip's speed at t_s (m/s), from the controller's joint velocities.
+  double tool_speed(double t_s) const;
+
   // The arm's shapes, then the person's, at t_s (ids first_arm_id() + i).
   std::vector<Shape> moving_shapes(double t_s) const;
   // The whole cell at t_s: every shape id, as one Scene.
@@ -84,11 +104,12 @@ class RobotCell {
   LaserScan render_laser_noiseless(double t_s) const;
 
   // Ground truth.
-  std::vector<Capsule> person_capsules(double t_s) const { return person_.capsules(t_s); }
-  std::vector<Capsule> arm_capsules(double t_s) const { return arm_.capsules(t_s); }
+  std::vector<Capsule> person_capsules(double t_s) const;
+  std::vector<Capsule> arm_capsules(double t_s) const;
   // <= 0 inside the person's body (see WalkingPerson::signed_distance).
   double distance_to_person(const Eigen::Vector3d& p_world, double t_s) const {
-    return person_.signed_distance(p_world, t_s);
+    return person_present_ ? person_.signed_distance(p_world, t_s)
+                           : std::numeric_limits<double>::infinity();
   }
   // Whether the thermal camera sees p_world at t_s: p projects into the image (in front of the
   // camera, within the pixel-centre bounds), and the ray from the camera towards p meets no
@@ -101,8 +122,10 @@ class RobotCell {
     return {first_arm_id(), shapes};
   }
 
+  bool person_present_ = true;
   CellLayout layout_;
   Arm arm_;
+  std::shared_ptr<robot::SimulatedController> controller_;
   WalkingPerson person_;
   Scene static_scene_;
   std::vector<Surface> surfaces_;

@@ -1,0 +1,97 @@
+#include "sensorclouds/app/scan.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace sc::app {
+namespace {
+
+std::uint64_t key_of(VoxelIndex v, int n) {
+  return static_cast<std::uint64_t>(v.x) +
+         static_cast<std::uint64_t>(n) *
+             (static_cast<std::uint64_t>(v.y) + static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(v.z));
+}
+
+VoxelIndex voxel_of(std::uint64_t key, int n) {
+  const auto N = static_cast<std::uint64_t>(n);
+  return {static_cast<std::int32_t>(key % N), static_cast<std::int32_t>(key / N % N),
+          static_cast<std::int32_t>(key / (N * N))};
+}
+
+}  // namespace
+
+ScanResult scan(Application& app, const ScanOptions& options) {
+  safety::Monitor* monitor = app.monitor();
+  if (monitor == nullptr) throw std::invalid_argument("scan needs an application with a safety: section");
+  if (monitor->has_world())
+    throw std::invalid_argument("scan builds the world: load the application without one");
+  if (!(options.until_s > 0.0)) throw std::invalid_argument("scan: --until must be positive");
+  Pipeline& pipeline = app.pipeline();
+  const int n = pipeline.grid().n();
+  std::vector<std::size_t> roi;
+  for (const safety::MonitorSensor& s : monitor->sensors()) roi.push_back(pipeline.field(s.roi_field)->column);
+
+  const double rate = app.rate_hz();
+  const auto total = static_cast<std::uint64_t>(std::floor(options.until_s * rate + 1e-9)) + 1;
+  std::unordered_map<std::uint64_t, std::uint32_t> hits;
+  ScanResult result;
+  for (std::uint64_t k = 0; k < total; ++k) {
+    const double t = static_cast<double>(k) / rate;
+    for (AppDevice& d : app.devices()) d.source->publish_due(*d.device, t);
+    monitor->before_cycle(t);  // the robot's body; no decision, no command: the arm runs on
+    pipeline.execute();
+    const BlockStore& store = pipeline.store();
+    const auto slots = store.active_slots();
+    for (std::size_t id = 0; id < slots.size(); ++id) {
+      bool marked = false;
+      for (const std::size_t c : roi) {
+        marked = marked || static_cast<const std::uint8_t*>(
+                               static_cast<const void*>(store.frame_column(c)))[id] != 0;
+      }
+      if (marked) ++hits[key_of(store.voxel_of_slot(slots[id]), n)];
+    }
+    ++result.cycles;
+    if (options.on_progress) options.on_progress(k + 1, total);
+  }
+  const double need = options.min_fraction * static_cast<double>(result.cycles);
+  const double steady = options.steady_fraction * static_cast<double>(result.cycles);
+  std::unordered_map<std::uint64_t, std::uint32_t> kept;
+  for (const auto& [key, count] : hits) {
+    if (static_cast<double>(count) >= need) kept.emplace(key, count);
+  }
+  result.candidates = kept.size();
+  std::vector<VoxelIndex>& out = result.world.voxels;
+  const int r = options.neighbour_radius;
+  for (const auto& [key, count] : kept) {
+    const VoxelIndex v = voxel_of(key, n);
+    if (static_cast<double>(count) >= steady) {
+      out.push_back(v);
+      continue;
+    }
+    int neighbours = 0;
+    for (int dz = -r; dz <= r; ++dz) {
+      for (int dy = -r; dy <= r; ++dy) {
+        for (int dx = -r; dx <= r; ++dx) {
+          if (dx == 0 && dy == 0 && dz == 0) continue;
+          const VoxelIndex w{v.x + dx, v.y + dy, v.z + dz};
+          if (w.x < 0 || w.y < 0 || w.z < 0 || w.x >= n || w.y >= n || w.z >= n) continue;
+          neighbours += kept.contains(key_of(w, n)) ? 1 : 0;
+        }
+      }
+    }
+    if (neighbours >= options.min_neighbours) {
+      out.push_back(v);
+    } else {
+      ++result.outliers;
+    }
+  }
+  const Grid& g = pipeline.grid();
+  result.world.voxels_per_axis = n;
+  result.world.resolution_m = g.resolution_m();
+  result.world.min_corner_m = g.min_corner_m();
+  result.world.frames = result.cycles;
+  return result;
+}
+
+}  // namespace sc::app

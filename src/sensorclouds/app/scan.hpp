@@ -1,0 +1,43 @@
+// Scanning the static world: the application's sensors over many frames, stepped, with the
+// robot left out, into a world file for the safety monitor.
+//
+// Each cycle the monitor's Deviation processors (with no world yet) mark the voxels that hold
+// the sensor's points and are not the robot (its capsules at the frame's times, plus the
+// margin). A voxel is static when it was marked in at least `min_fraction` of the cycles. Of
+// those seen in fewer than `steady_fraction` of the cycles, one with fewer than `min_neighbours`
+// static voxels within `neighbour_radius` voxels (a cube) is an outlier and removed: noise that
+// recurs by chance stays alone, surfaces do not, and a laser's surface (one beam every few
+// voxels at range) is steady. The voxel grid itself is the voxel filter on the way in.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "sensorclouds/app/application.hpp"
+#include "sensorclouds/io/world_file.hpp"
+
+namespace sc::app {
+
+struct ScanOptions {
+  double until_s = 9.0;         // data time scanned, from 0 (the cell's arm: one programme)
+  double min_fraction = 0.2;    // of the cycles
+  double steady_fraction = 0.5;  // seen this often: kept whatever its neighbours
+  int min_neighbours = 2;
+  int neighbour_radius = 2;      // voxels: a 5 x 5 x 5 cube
+  /// After each cycle: cycles done, cycles in all.
+  std::function<void(std::uint64_t, std::uint64_t)> on_progress;
+};
+
+struct ScanResult {
+  io::WorldFile world;
+  std::uint64_t cycles = 0;
+  std::uint64_t candidates = 0;  // voxels marked often enough, before outlier removal
+  std::uint64_t outliers = 0;
+};
+
+/// Needs an application with a safety: section (its sensors and robot); throws
+/// std::invalid_argument otherwise.
+ScanResult scan(Application& app, const ScanOptions& options);
+
+}  // namespace sc::app

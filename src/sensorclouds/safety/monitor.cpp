@@ -1,0 +1,356 @@
+#include "sensorclouds/safety/monitor.hpp"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <stdexcept>
+#include <utility>
+
+namespace sc::safety {
+namespace {
+
+// Body samples: a link moves at most ~1 m/s, so 6 ms apart leaves 6 mm between them.
+constexpr double kBodyStepS = 0.006;
+// Along the joint velocities for the robot's speed.
+constexpr double kSpeedStepS = 1e-3;
+
+std::vector<WatchedSensor> watched(const std::vector<MonitorSensor>& sensors) {
+  std::vector<WatchedSensor> out;
+  for (const MonitorSensor& s : sensors) out.push_back({s.device, s.period_s});
+  return out;
+}
+
+std::vector<std::string> names(const std::vector<MonitorSensor>& sensors) {
+  std::vector<std::string> out;
+  for (const MonitorSensor& s : sensors) out.push_back(s.device);
+  return out;
+}
+
+template <class... Args>
+void describe(std::string& out, fmt::format_string<Args...> format, Args&&... args) {
+  out.clear();
+  fmt::format_to(std::back_inserter(out), format, std::forward<Args>(args)...);
+}
+
+}  // namespace
+
+Monitor::Monitor(std::vector<RegionSpec> regions, std::vector<MonitorSensor> sensors,
+                 const MonitorRobot& robot, std::shared_ptr<const StaticWorld> world,
+                 const MonitorParams& params)
+    : regions_(std::move(regions)),
+      sensors_(std::move(sensors)),
+      robot_(robot),
+      world_(std::move(world)),
+      params_(params),
+      decision_(regions_, names(sensors_), params.decision),
+      watchdog_(watched(sensors_), robot.model != nullptr && robot.connection != nullptr
+                                       ? robot.connection->period_s()
+                                       : 0.0,
+                robot.model != nullptr ? robot.model->joint_count() : 0) {
+  if (sensors_.empty()) throw std::invalid_argument("the monitor needs at least one sensor");
+  if (!(params_.slow_fraction > 0.0 && params_.slow_fraction < 1.0))
+    throw std::invalid_argument("slow fraction must lie in (0, 1)");
+  for (const RegionSpec& r : regions_) validate(r);
+  region_link_.resize(regions_.size());
+  for (std::size_t r = 0; r < regions_.size(); ++r) {
+    if (regions_[r].link.empty()) continue;
+    if (robot_.model == nullptr) {
+      throw std::invalid_argument(
+          fmt::format("region '{}': on link '{}', but there is no robot", regions_[r].name,
+                      regions_[r].link));
+    }
+    region_link_[r] = robot_.model->link_index(regions_[r].link);
+    if (!region_link_[r]) {
+      std::string known;
+      for (const std::string& l : robot_.model->link_names()) known += (known.empty() ? "" : ", ") + l;
+      throw std::invalid_argument(fmt::format("region '{}': the robot has no link '{}' (its links: {})",
+                                              regions_[r].name, regions_[r].link, known));
+    }
+  }
+  for (const MonitorSensor& s : sensors_) body_window_s_ = std::max(body_window_s_, s.period_s);
+  if (robot_.model != nullptr) {
+    link_poses_.resize(robot_.model->link_count());
+    previous_poses_.resize(robot_.model->link_count());
+  }
+  placed_.resize(regions_.size());
+  sensor_counter_.resize(sensors_.size() * regions_.size());
+  fused_counter_.resize(regions_.size());
+  sensor_cluster_.assign(sensors_.size() * regions_.size(), 0);
+  fused_cluster_.assign(regions_.size(), 0);
+  sensor_threshold_.assign(sensors_.size() * regions_.size(), 0);
+  frame_ok_.assign(sensors_.size(), false);
+  event_.reserve(1024 + 128 * (regions_.size() + sensors_.size()));
+}
+
+Deviation Monitor::deviation(std::size_t s) const {
+  Deviation d;
+  d.points = sensors_.at(s).points_field;
+  d.roi = sensors_.at(s).roi_field;
+  d.world = world_.get();
+  d.robot = robot_.model != nullptr ? &body_ : nullptr;
+  return d;
+}
+
+void Monitor::attach(const Pipeline& pipeline) {
+  const auto column = [&](const MonitorSensor& s, const std::string& name, FieldType type) {
+    const FieldInfo* f = pipeline.field(name);
+    if (f == nullptr) {
+      throw std::invalid_argument(fmt::format(
+          "safety sensor '{}': the model has no field '{}' (count the sensor's own points there)",
+          s.device, name));
+    }
+    if (f->type != type || f->lifetime != Lifetime::frame) {
+      throw std::invalid_argument(fmt::format("safety sensor '{}': field '{}' is {} {}, expected "
+                                              "a per-cycle {}",
+                                              s.device, name, name_of(f->type),
+                                              f->lifetime == Lifetime::frame ? "per cycle"
+                                                                             : "persistent",
+                                              name_of(type)));
+    }
+    return f->column;
+  };
+  points_column_.clear();
+  roi_column_.clear();
+  for (const MonitorSensor& s : sensors_) {
+    points_column_.push_back(column(s, s.points_field, FieldType::u32));
+    roi_column_.push_back(column(s, s.roi_field, FieldType::u8));
+  }
+  pipeline_ = &pipeline;
+}
+
+void Monitor::place_robot(double t_s) {
+  if (robot_.model == nullptr) return;
+  std::optional<robot::JointState> js;
+  if (robot_.connection != nullptr) js = robot_.connection->joint_state(t_s);
+  watchdog_.joint_state(js);
+  if (js && js->count == robot_.model->joint_count()) history_.push(*js);
+  if (history_.size() == 0) {
+    body_.count = 0;
+    robot_speed_mps_ = robot_.max_speed_mps;  // unknown: the fastest
+    return;
+  }
+  const robot::JointState& now = history_.newest();
+  robot_.model->link_poses(now.q(), link_poses_);
+  // The speed along the joint velocities: every link origin and the tool tip.
+  robot::JointState ahead = now;
+  for (std::size_t j = 0; j < ahead.count; ++j) ahead.q_rad[j] += kSpeedStepS * ahead.qd_radps[j];
+  robot_.model->link_poses(ahead.q(), previous_poses_);
+  double fastest = 0.0;
+  const Eigen::Vector3d tool(0.0, 0.0, robot_.tool_length_m);
+  for (std::size_t i = 0; i < link_poses_.size(); ++i) {
+    fastest = std::max(fastest, (previous_poses_[i].translation() - link_poses_[i].translation()).norm());
+  }
+  fastest = std::max(fastest, (previous_poses_.back() * tool - link_poses_.back() * tool).norm());
+  robot_speed_mps_ = fastest / kSpeedStepS;
+  fill_body(t_s);
+}
+
+void Monitor::fill_body(double t_s) {
+  // The capsules at the times the cycle's frames can have: from t - (longest period) to t.
+  const std::size_t per_sample = link_poses_.size();  // segments between origins, and the tool
+  const std::size_t max_samples = std::max<std::size_t>(1, RobotBody::kMaxCapsules / per_sample);
+  const std::size_t samples = std::clamp<std::size_t>(
+      static_cast<std::size_t>(std::ceil(body_window_s_ / kBodyStepS)) + 1, 1, max_samples);
+  body_.margin_m = static_cast<float>(robot_.margin_m);
+  body_.count = 0;
+  const double max_ahead = 2.0 * (robot_.connection != nullptr ? robot_.connection->period_s() : 0.0);
+  const Eigen::Vector3d tool(0.0, 0.0, robot_.tool_length_m);
+  const auto r = static_cast<float>(robot_.link_radius_m);
+  for (std::size_t k = 0; k < samples; ++k) {
+    const double tau =
+        samples == 1 ? t_s : t_s - body_window_s_ * static_cast<double>(k) / static_cast<double>(samples - 1);
+    std::optional<robot::JointState> js = history_.at(tau, max_ahead);
+    const robot::JointState& q = js ? *js : (tau < history_.oldest().stamp_s ? history_.oldest()
+                                                                            : history_.newest());
+    robot_.model->link_poses(q.q(), previous_poses_);
+    for (std::size_t i = 0; i < per_sample; ++i) {
+      const Eigen::Vector3d a = robot_.T_world_base * previous_poses_[i].translation();
+      const Eigen::Vector3d b =
+          i + 1 < per_sample ? Eigen::Vector3d(robot_.T_world_base * previous_poses_[i + 1].translation())
+                             : Eigen::Vector3d(robot_.T_world_base * (previous_poses_[i] * tool));
+      body_.links[body_.count++] = {a.cast<float>(), b.cast<float>(), r};
+    }
+  }
+}
+
+void Monitor::before_cycle(double t_s) {
+  place_robot(t_s);
+  for (std::size_t r = 0; r < regions_.size(); ++r) {
+    const RegionSpec& spec = regions_[r];
+    Eigen::Isometry3d T = spec.T_parent_region;
+    if (region_link_[r]) {
+      const Eigen::Isometry3d T_base_link =
+          history_.size() > 0 ? link_poses_[*region_link_[r]] : Eigen::Isometry3d::Identity();
+      T = robot_.T_world_base * T_base_link * spec.T_parent_region;
+    }
+    const double grow =
+        spec.ssm ? protective_separation_m(*spec.ssm, robot_speed_mps_, robot_.max_speed_mps) : 0.0;
+    placed_[r] = PlacedRegion(spec.shape, T, grow);
+  }
+  thresholds();
+}
+
+void Monitor::thresholds() {
+  const std::size_t R = regions_.size();
+  for (std::size_t r = 0; r < R; ++r) {
+    const RegionSpec& spec = regions_[r];
+    const Box b = placed_[r].bounds();
+    for (std::size_t s = 0; s < sensors_.size(); ++s) {
+      std::uint32_t need = spec.density.min_points;
+      const MonitorSensor& sensor = sensors_[s];
+      if (spec.detect_m && (sensor.camera || sensor.laser_increment_rad)) {
+        // The far side: the region's farthest corner from the sensor (fewest points there).
+        double far = 0.0;
+        for (int c = 0; c < 8; ++c) {
+          const Eigen::Vector3d corner((c & 1) ? b.max_m.x() : b.min_m.x(),
+                                       (c & 2) ? b.max_m.y() : b.min_m.y(),
+                                       (c & 4) ? b.max_m.z() : b.min_m.z());
+          far = std::max(far, (corner - sensor.position_m).norm());
+        }
+        const double expected =
+            sensor.camera ? camera_points_on_object(*sensor.camera, *spec.detect_m,
+                                                    spec.density.cluster_m, far)
+                          : laser_points_on_object(*sensor.laser_increment_rad, *spec.detect_m,
+                                                   spec.density.cluster_m, far);
+        need = min_points_for(expected);
+      }
+      sensor_threshold_[s * R + r] = need;
+    }
+  }
+}
+
+void Monitor::evaluate(std::span<const SensorFrame> frames, const Pipeline& pipeline) {
+  const std::size_t R = regions_.size();
+  for (std::size_t r = 0; r < R; ++r) {
+    fused_counter_[r].clear(regions_[r].density.cluster_m);
+    for (std::size_t s = 0; s < sensors_.size(); ++s)
+      sensor_counter_[s * R + r].clear(regions_[r].density.cluster_m);
+  }
+  const BlockStore& store = pipeline.store();
+  const Grid& grid = pipeline.grid();
+  const std::span<const std::uint32_t> slots = store.active_slots();
+  for (std::size_t id = 0; id < slots.size(); ++id) {
+    std::uint32_t sum = 0;
+    bool any = false;
+    for (std::size_t s = 0; s < sensors_.size(); ++s) {
+      if (!frame_ok_[s]) continue;
+      const auto roi = static_cast<const std::uint8_t*>(
+          static_cast<const void*>(store.frame_column(roi_column_[s])))[id];
+      if (roi == 0) continue;
+      any = true;
+    }
+    if (!any) continue;
+    const Eigen::Vector3d p = grid.center_of(store.voxel_of_slot(slots[id]));
+    for (std::size_t r = 0; r < R; ++r) {
+      if (!placed_[r].contains(p)) continue;
+      sum = 0;
+      for (std::size_t s = 0; s < sensors_.size(); ++s) {
+        if (!frame_ok_[s]) continue;
+        const auto roi = static_cast<const std::uint8_t*>(
+            static_cast<const void*>(store.frame_column(roi_column_[s])))[id];
+        if (roi == 0) continue;
+        const auto n = static_cast<const std::uint32_t*>(
+            static_cast<const void*>(store.frame_column(points_column_[s])))[id];
+        sensor_counter_[s * R + r].add(p, n);
+        sum += n;
+      }
+      fused_counter_[r].add(p, sum);
+    }
+  }
+  for (std::size_t r = 0; r < R; ++r) {
+    const std::uint32_t need = regions_[r].density.min_points;
+    fused_cluster_[r] = fused_counter_[r].max_window();
+    decision_.fused_evaluation(r, fused_cluster_[r] >= need);
+    for (std::size_t s = 0; s < sensors_.size(); ++s) {
+      if (!frame_ok_[s]) continue;
+      sensor_cluster_[s * R + r] = sensor_counter_[s * R + r].max_window();
+      decision_.sensor_evaluation(s, r, sensor_cluster_[s * R + r] >= sensor_threshold_[s * R + r]);
+    }
+  }
+  (void)frames;
+}
+
+const Verdict& Monitor::after_cycle(double t_s, std::span<const SensorFrame> frames,
+                                    double cycle_s) {
+  if (frames.size() != sensors_.size())
+    throw std::invalid_argument("Monitor::after_cycle: one frame entry per sensor");
+  if (pipeline_ == nullptr) throw std::logic_error("Monitor::after_cycle before attach()");
+  decision_.begin_cycle(t_s);
+  for (std::size_t s = 0; s < sensors_.size(); ++s) {
+    frame_ok_[s] = frames[s].took && watchdog_.frame(s, frames[s].stamp_s, frames[s].sequence);
+  }
+  evaluate(frames, *pipeline_);
+  watchdog_.check(t_s, decision_);
+  if (world_ == nullptr) {
+    decision_.fault(Fault::no_world, "no static world loaded (build one with `sensorclouds scan`)");
+  }
+  if (params_.deadline_s > 0.0 && cycle_s > params_.deadline_s) {
+    decision_.fault(Fault::deadline_missed, "the cycle ran past its deadline");
+  }
+  std::uint64_t overflow = 0;
+  for (const InserterStats& s : pipeline_->inserter_stats()) overflow += s.cycle.overflow;
+  if (overflow > 0) decision_.fault(Fault::pool_overflow, "the model's block pool is full");
+  verdict_ = decision_.end_cycle();
+  if (verdict_.changed || !last_command_) command(t_s);
+  return verdict_;
+}
+
+void Monitor::command(double t_s) {
+  if (robot_.connection == nullptr) return;
+  robot::RobotCommand c;
+  c.stamp_s = t_s;
+  switch (verdict_.state) {
+    case SafetyState::stop:
+      c.kind = robot::MotionCommand::protective_stop;
+      c.speed_fraction = 0.0;
+      break;
+    case SafetyState::slow:
+      // Leaving a stop for SLOW: resume first (a protective stop latches until resume).
+      if (last_command_ && last_command_->kind == robot::MotionCommand::protective_stop) {
+        robot::RobotCommand resume{robot::MotionCommand::resume, 1.0, t_s};
+        robot_.connection->send(resume);
+      }
+      c.kind = robot::MotionCommand::slow;
+      c.speed_fraction = params_.slow_fraction;
+      break;
+    case SafetyState::run:
+      c.kind = last_command_ && last_command_->kind == robot::MotionCommand::protective_stop
+                   ? robot::MotionCommand::resume
+                   : robot::MotionCommand::run;
+      c.speed_fraction = 1.0;
+      break;
+  }
+  robot_.connection->send(c);
+  last_command_ = c;
+}
+
+std::string_view Monitor::event_json(double t_s) {
+  event_.clear();
+  auto out = std::back_inserter(event_);
+  fmt::format_to(out, "{{\"t\":{:.3f},\"state\":\"{}\",\"reason\":\"", t_s,
+                 name_of(verdict_.state));
+  for (const char c : verdict_.reason) {
+    if (c == '"' || c == '\\') event_.push_back('\\');
+    event_.push_back(c);
+  }
+  fmt::format_to(out, "\",\"robot_speed_mps\":{:.3f},\"regions\":[", robot_speed_mps_);
+  bool first = true;
+  for (std::size_t r = 0; r < regions_.size(); ++r) {
+    if (!decision_.region_violated(r)) continue;
+    fmt::format_to(out, "{}{{\"name\":\"{}\",\"kind\":\"{}\",\"fused_points\":{},\"sensors\":{}}}",
+                   first ? "" : ",", regions_[r].name, name_of(regions_[r].kind),
+                   fused_cluster_[r], decision_.sensors_latched(r));
+    first = false;
+  }
+  event_.append("],\"sensors\":{");
+  for (std::size_t s = 0; s < sensors_.size(); ++s) {
+    fmt::format_to(out, "{}\"{}\":\"{}\"", s == 0 ? "" : ",", sensors_[s].device,
+                   watchdog_.sensor_healthy(s) ? "ok" : "fault");
+  }
+  event_.append("}}");
+  return event_;
+}
+
+}  // namespace sc::safety
