@@ -6,6 +6,11 @@ sc_add_test(sc_app_test
   LIBS sc_app)
 
 sc_add_test(sc_monitor_test SOURCES monitor_test.cpp LIBS sc_app)
+# It replaces malloc to count allocations, which a sanitizer's allocator forbids.
+if(NOT SC_SANITIZE)
+  sc_add_test(sc_monitor_no_allocation_test SOURCES monitor_no_allocation_test.cpp
+              LIBS sc_app sc_alloc_counter)
+endif()
 target_compile_definitions(sc_app_test PRIVATE SC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 sc_add_test(sc_app_cli_test SOURCES cli_test.cpp LIBS sc_app)
