@@ -45,13 +45,9 @@ TEST(MonitorCycle, AllocatesNothingOverTheStory) {
     app->pipeline().execute();
     const std::uint64_t first = before.stop();
     report.update(*app, t);
-    const auto frames = app->monitor_frames();
-    for (std::size_t i = 0; i < frames.size(); ++i) {
-      const DeviceCycle& d = report.devices()[app->monitor_devices()[i]];
-      frames[i] = {d.took, d.stamp_s, d.sequence};
-    }
     cli::AllocCount after;
-    m.after_cycle(t, frames, 0.0);
+    fill_monitor_frames(*app, report);
+    m.after_cycle(t, app->monitor_frames(), 0.0);
     const std::uint64_t second = after.stop();
     if (k >= 30) allocations += first + second;  // the first second warms the pools up
     if (k >= 30) changes += m.verdict().changed ? 1 : 0;

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <random>
 #include <string>
+#include <variant>
 
 #include "sensorclouds/app/application.hpp"
 #include "sensorclouds/app/config_error.hpp"
@@ -95,10 +96,14 @@ TEST_F(MonitorCell, TheStoryStopsForThePersonAndResumesAfter) {
   safety::Monitor& m = *app->monitor();
   ASSERT_TRUE(m.has_world());
   const sim::RobotCell& cell = *app->robot_cell();
-  std::size_t zone = 0;
-  for (std::size_t r = 0; r < m.regions().size(); ++r) {
-    if (m.regions()[r].kind == safety::RegionKind::protective) zone = r;
+  // The protective zone as the file states it: a cylinder about the arm's axis, grown by S_p.
+  const safety::RegionSpec* zone = nullptr;
+  for (const safety::RegionSpec& spec : m.regions()) {
+    if (spec.kind == safety::RegionKind::protective) zone = &spec;
   }
+  ASSERT_NE(zone, nullptr);
+  const auto& cylinder = std::get<safety::Cylinder>(zone->shape);
+  ASSERT_TRUE(zone->ssm.has_value());
   const double allowed_s = 1.0 / 25.0 + 0.010;  // the slowest safety sensor's period + 10 ms
   double inside_since = -1.0, stop_since = -1.0;
   int misses = 0, false_stops = 0, runs_after = 0, runs_before = 0, cycles = 0, inside_cycles = 0;
@@ -109,7 +114,14 @@ TEST_F(MonitorCell, TheStoryStopsForThePersonAndResumesAfter) {
   r.on_cycle = [&](const Application&, const CycleReport& report) {
     const double t = report.stamp_s();
     ++cycles;
-    // Ground truth: any point of the body's capsules inside the zone as placed this cycle.
+    // Ground truth, independent of the monitor's placement: any point of the body's capsules
+    // within the cylinder grown by S_p at the tool's true speed (the monitor grows it by its
+    // own estimate, the fastest point of the arm, which is never slower).
+    const double grow = safety::protective_separation_m(*zone->ssm, cell.tool_speed(t));
+    const auto in_zone = [&](const Eigen::Vector3d& q) {
+      return (q.head<2>() - cylinder.centre_m).norm() <= cylinder.radius_m + grow &&
+             q.z() >= cylinder.z_min_m - grow && q.z() <= cylinder.z_max_m + grow;
+    };
     bool inside = false;
     for (const sim::Capsule& c : cell.person_capsules(t)) {
       for (int k = 0; k <= 8 && !inside; ++k) {
@@ -118,7 +130,7 @@ TEST_F(MonitorCell, TheStoryStopsForThePersonAndResumesAfter) {
                                          Eigen::Vector3d(-c.radius_m, 0, 0),
                                          Eigen::Vector3d(0, c.radius_m, 0),
                                          Eigen::Vector3d(0, -c.radius_m, 0)}) {
-          inside = inside || m.placed(zone).contains(p + d);
+          inside = inside || in_zone(p + d);
         }
       }
     }

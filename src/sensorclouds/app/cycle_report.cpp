@@ -2,6 +2,8 @@
 
 #include <fmt/core.h>
 
+#include <span>
+
 #include "sensorclouds/io/pcd.hpp"
 
 namespace sc::app {
@@ -63,7 +65,7 @@ void CycleReport::update(const Application& app, double stamp_s) {
   found_.clear();
   const std::size_t n = p.active_voxels();
   for (const Mask& m : masks_) {
-    const auto* v = reinterpret_cast<const std::uint8_t*>(p.store().frame_column(m.column));
+    const auto* v = p.store().frame_values<std::uint8_t>(m.column);
     std::uint64_t set = 0;
     for (std::size_t k = 0; k < n; ++k) set += v[k] != 0;
     found_.emplace_back(m.name, set);
@@ -105,6 +107,15 @@ std::string CycleReport::json(const Pipeline& p) const {
   return s;
 }
 
+void fill_monitor_frames(Application& app, const CycleReport& report) {
+  const std::span<safety::SensorFrame> frames = app.monitor_frames();
+  const std::span<const std::size_t> index = app.monitor_devices();
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const DeviceCycle& d = report.devices()[index[i]];
+    frames[i] = {d.took, d.stamp_s, d.sequence};
+  }
+}
+
 EventsWriter::EventsWriter(const std::filesystem::path& file) : file_(file) {
   const std::filesystem::path parent = file.parent_path();
   std::error_code ec;
@@ -120,6 +131,12 @@ EventsWriter::~EventsWriter() {
 void EventsWriter::write(const CycleReport& report, const Pipeline& pipeline) {
   const std::string line = report.json(pipeline);
   if (std::fprintf(out_, "%s\n", line.c_str()) < 0)
+    throw io::FileError(file_, "cannot write the events file");
+}
+
+void EventsWriter::write_line(std::string_view line) {
+  if (std::fwrite(line.data(), 1, line.size(), out_) != line.size() || std::fputc('\n', out_) == EOF ||
+      std::fflush(out_) != 0)
     throw io::FileError(file_, "cannot write the events file");
 }
 

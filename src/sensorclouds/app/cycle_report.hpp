@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -57,6 +58,10 @@ class CycleReport {
   std::vector<std::pair<std::string, std::uint64_t>> found_;
 };
 
+/// What each of the safety monitor's sensors handed over this cycle, into app.monitor_frames()
+/// (allocates nothing).
+void fill_monitor_frames(Application& app, const CycleReport& report);
+
 /// One JSON line per cycle into a file.
 class EventsWriter {
  public:
@@ -66,6 +71,8 @@ class EventsWriter {
   EventsWriter(const EventsWriter&) = delete;
   EventsWriter& operator=(const EventsWriter&) = delete;
   void write(const CycleReport& report, const Pipeline& pipeline);
+  /// Any one line (newline added), flushed: e.g. the safety monitor's state changes.
+  void write_line(std::string_view line);
 
  private:
   std::filesystem::path file_;

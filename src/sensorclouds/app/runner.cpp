@@ -7,7 +7,6 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdio>
 #include <cmath>
 #include <exception>
 #include <memory>
@@ -88,10 +87,7 @@ class CycleOutputs {
   CycleOutputs(const Application& app, const std::filesystem::path& events_override,
                const std::filesystem::path& record_dir,
                const std::filesystem::path& state_events = {}) {
-    if (!state_events.empty()) {
-      state_events_ = std::fopen(state_events.c_str(), "w");
-      if (state_events_ == nullptr) throw io::FileError(state_events, "cannot create the file");
-    }
+    if (!state_events.empty()) state_events_ = std::make_unique<EventsWriter>(state_events);
     const std::filesystem::path events =
         events_override.empty() ? app.outputs().events : events_override;
     if (!events.empty()) events_ = std::make_unique<EventsWriter>(events);
@@ -100,12 +96,8 @@ class CycleOutputs {
   }
 
   void after_cycle(Application& app, const CycleReport& report, double wall_s) {
-    if (state_events_ != nullptr && app.monitor() != nullptr && app.monitor()->verdict().changed) {
-      const std::string_view line = app.monitor()->event_json(report.stamp_s());
-      std::fwrite(line.data(), 1, line.size(), state_events_);
-      std::fputc('\n', state_events_);
-      std::fflush(state_events_);
-    }
+    if (state_events_ && app.monitor() != nullptr && app.monitor()->verdict().changed)
+      state_events_->write_line(app.monitor()->event_json(report.stamp_s()));
     if (recorder_) recorder_->record(app, report, wall_s);
     if (events_) events_->write(report, app.pipeline());
     const auto& exports = app.outputs().exports;
@@ -119,20 +111,14 @@ class CycleOutputs {
   void close() {
     if (recorder_) recorder_->close();
     events_.reset();
-    if (state_events_ != nullptr) std::fclose(state_events_);
-    state_events_ = nullptr;
+    state_events_.reset();
   }
-  ~CycleOutputs() {
-    if (state_events_ != nullptr) std::fclose(state_events_);
-  }
-  CycleOutputs(const CycleOutputs&) = delete;
-  CycleOutputs& operator=(const CycleOutputs&) = delete;
 
  private:
   std::unique_ptr<EventsWriter> events_;
   std::unique_ptr<Recorder> recorder_;
   std::vector<double> next_export_;
-  std::FILE* state_events_ = nullptr;
+  std::unique_ptr<EventsWriter> state_events_;
 };
 
 // The safety monitor around a cycle: the robot and regions placed before, the evaluation and
@@ -144,14 +130,9 @@ void monitor_before(Application& app, double t) {
 void monitor_after(Application& app, const CycleReport& report, double t) {
   safety::Monitor* m = app.monitor();
   if (m == nullptr) return;
-  const std::span<safety::SensorFrame> frames = app.monitor_frames();
-  const std::span<const std::size_t> index = app.monitor_devices();
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    const DeviceCycle& d = report.devices()[index[i]];
-    frames[i] = {d.took, d.stamp_s, d.sequence};
-  }
+  fill_monitor_frames(app, report);
   const double cycle_s = static_cast<double>(app.pipeline().timing(StageId::cycle).last_ns()) * 1e-9;
-  m->after_cycle(t, frames, cycle_s);
+  m->after_cycle(t, app.monitor_frames(), cycle_s);
 }
 
 void fill_frames(const CycleReport& report, RunSummary& s) {

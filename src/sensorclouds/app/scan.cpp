@@ -30,7 +30,8 @@ ScanResult scan(Application& app, const ScanOptions& options) {
   Pipeline& pipeline = app.pipeline();
   const int n = pipeline.grid().n();
   std::vector<std::size_t> roi;
-  for (const safety::MonitorSensor& s : monitor->sensors()) roi.push_back(pipeline.field(s.roi_field)->column);
+  for (const safety::MonitorSensor& s : monitor->sensors())
+    roi.push_back(pipeline.field(s.roi_field)->column);
 
   const double rate = app.rate_hz();
   const auto total = static_cast<std::uint64_t>(std::floor(options.until_s * rate + 1e-9)) + 1;
@@ -45,10 +46,7 @@ ScanResult scan(Application& app, const ScanOptions& options) {
     const auto slots = store.active_slots();
     for (std::size_t id = 0; id < slots.size(); ++id) {
       bool marked = false;
-      for (const std::size_t c : roi) {
-        marked = marked || static_cast<const std::uint8_t*>(
-                               static_cast<const void*>(store.frame_column(c)))[id] != 0;
-      }
+      for (const std::size_t c : roi) marked = marked || store.frame_values<std::uint8_t>(c)[id] != 0;
       if (marked) ++hits[key_of(store.voxel_of_slot(slots[id]), n)];
     }
     ++result.cycles;

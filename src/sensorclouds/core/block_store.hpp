@@ -113,6 +113,11 @@ class BlockStore {
   /// active_capacity() (where loops without a branch per point put what dropped points write).
   std::byte* frame_column(std::size_t c) { return frame_base_[c]; }
   const std::byte* frame_column(std::size_t c) const { return frame_base_[c]; }
+  /// Frame column c as values of T (T must be the column's element type).
+  template <class T>
+  const T* frame_values(std::size_t c) const {
+    return reinterpret_cast<const T*>(frame_base_[c]);
+  }
   /// A persistent column of one block: kVoxels elements, indexed by the local voxel index.
   std::byte* block_column(std::uint32_t block, std::size_t c) {
     return pool_.get() + block * block_bytes_ + block_offset_[c];

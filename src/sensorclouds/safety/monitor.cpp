@@ -28,12 +28,6 @@ std::vector<std::string> names(const std::vector<MonitorSensor>& sensors) {
   return out;
 }
 
-template <class... Args>
-void describe(std::string& out, fmt::format_string<Args...> format, Args&&... args) {
-  out.clear();
-  fmt::format_to(std::back_inserter(out), format, std::forward<Args>(args)...);
-}
-
 }  // namespace
 
 Monitor::Monitor(std::vector<RegionSpec> regions, std::vector<MonitorSensor> sensors,
@@ -72,7 +66,7 @@ Monitor::Monitor(std::vector<RegionSpec> regions, std::vector<MonitorSensor> sen
   for (const MonitorSensor& s : sensors_) body_window_s_ = std::max(body_window_s_, s.period_s);
   if (robot_.model != nullptr) {
     link_poses_.resize(robot_.model->link_count());
-    previous_poses_.resize(robot_.model->link_count());
+    scratch_poses_.resize(robot_.model->link_count());
   }
   placed_.resize(regions_.size());
   sensor_counter_.resize(sensors_.size() * regions_.size());
@@ -136,13 +130,13 @@ void Monitor::place_robot(double t_s) {
   // The speed along the joint velocities: every link origin and the tool tip.
   robot::JointState ahead = now;
   for (std::size_t j = 0; j < ahead.count; ++j) ahead.q_rad[j] += kSpeedStepS * ahead.qd_radps[j];
-  robot_.model->link_poses(ahead.q(), previous_poses_);
+  robot_.model->link_poses(ahead.q(), scratch_poses_);
   double fastest = 0.0;
   const Eigen::Vector3d tool(0.0, 0.0, robot_.tool_length_m);
   for (std::size_t i = 0; i < link_poses_.size(); ++i) {
-    fastest = std::max(fastest, (previous_poses_[i].translation() - link_poses_[i].translation()).norm());
+    fastest = std::max(fastest, (scratch_poses_[i].translation() - link_poses_[i].translation()).norm());
   }
-  fastest = std::max(fastest, (previous_poses_.back() * tool - link_poses_.back() * tool).norm());
+  fastest = std::max(fastest, (scratch_poses_.back() * tool - link_poses_.back() * tool).norm());
   robot_speed_mps_ = fastest / kSpeedStepS;
   fill_body(t_s);
 }
@@ -164,12 +158,12 @@ void Monitor::fill_body(double t_s) {
     std::optional<robot::JointState> js = history_.at(tau, max_ahead);
     const robot::JointState& q = js ? *js : (tau < history_.oldest().stamp_s ? history_.oldest()
                                                                             : history_.newest());
-    robot_.model->link_poses(q.q(), previous_poses_);
+    robot_.model->link_poses(q.q(), scratch_poses_);
     for (std::size_t i = 0; i < per_sample; ++i) {
-      const Eigen::Vector3d a = robot_.T_world_base * previous_poses_[i].translation();
+      const Eigen::Vector3d a = robot_.T_world_base * scratch_poses_[i].translation();
       const Eigen::Vector3d b =
-          i + 1 < per_sample ? Eigen::Vector3d(robot_.T_world_base * previous_poses_[i + 1].translation())
-                             : Eigen::Vector3d(robot_.T_world_base * (previous_poses_[i] * tool));
+          i + 1 < per_sample ? Eigen::Vector3d(robot_.T_world_base * scratch_poses_[i + 1].translation())
+                             : Eigen::Vector3d(robot_.T_world_base * (scratch_poses_[i] * tool));
       body_.links[body_.count++] = {a.cast<float>(), b.cast<float>(), r};
     }
   }
@@ -221,7 +215,7 @@ void Monitor::thresholds() {
   }
 }
 
-void Monitor::evaluate(std::span<const SensorFrame> frames, const Pipeline& pipeline) {
+void Monitor::evaluate(const Pipeline& pipeline) {
   const std::size_t R = regions_.size();
   for (std::size_t r = 0; r < R; ++r) {
     fused_counter_[r].clear(regions_[r].density.cluster_m);
@@ -232,27 +226,17 @@ void Monitor::evaluate(std::span<const SensorFrame> frames, const Pipeline& pipe
   const Grid& grid = pipeline.grid();
   const std::span<const std::uint32_t> slots = store.active_slots();
   for (std::size_t id = 0; id < slots.size(); ++id) {
-    std::uint32_t sum = 0;
     bool any = false;
-    for (std::size_t s = 0; s < sensors_.size(); ++s) {
-      if (!frame_ok_[s]) continue;
-      const auto roi = static_cast<const std::uint8_t*>(
-          static_cast<const void*>(store.frame_column(roi_column_[s])))[id];
-      if (roi == 0) continue;
-      any = true;
-    }
+    for (std::size_t s = 0; s < sensors_.size() && !any; ++s)
+      any = frame_ok_[s] && store.frame_values<std::uint8_t>(roi_column_[s])[id] != 0;
     if (!any) continue;
     const Eigen::Vector3d p = grid.center_of(store.voxel_of_slot(slots[id]));
     for (std::size_t r = 0; r < R; ++r) {
       if (!placed_[r].contains(p)) continue;
-      sum = 0;
+      std::uint32_t sum = 0;
       for (std::size_t s = 0; s < sensors_.size(); ++s) {
-        if (!frame_ok_[s]) continue;
-        const auto roi = static_cast<const std::uint8_t*>(
-            static_cast<const void*>(store.frame_column(roi_column_[s])))[id];
-        if (roi == 0) continue;
-        const auto n = static_cast<const std::uint32_t*>(
-            static_cast<const void*>(store.frame_column(points_column_[s])))[id];
+        if (!frame_ok_[s] || store.frame_values<std::uint8_t>(roi_column_[s])[id] == 0) continue;
+        const std::uint32_t n = store.frame_values<std::uint32_t>(points_column_[s])[id];
         sensor_counter_[s * R + r].add(p, n);
         sum += n;
       }
@@ -269,7 +253,6 @@ void Monitor::evaluate(std::span<const SensorFrame> frames, const Pipeline& pipe
       decision_.sensor_evaluation(s, r, sensor_cluster_[s * R + r] >= sensor_threshold_[s * R + r]);
     }
   }
-  (void)frames;
 }
 
 const Verdict& Monitor::after_cycle(double t_s, std::span<const SensorFrame> frames,
@@ -281,7 +264,7 @@ const Verdict& Monitor::after_cycle(double t_s, std::span<const SensorFrame> fra
   for (std::size_t s = 0; s < sensors_.size(); ++s) {
     frame_ok_[s] = frames[s].took && watchdog_.frame(s, frames[s].stamp_s, frames[s].sequence);
   }
-  evaluate(frames, *pipeline_);
+  evaluate(*pipeline_);
   watchdog_.check(t_s, decision_);
   if (world_ == nullptr) {
     decision_.fault(Fault::no_world, "no static world loaded (build one with `sensorclouds scan`)");

@@ -136,7 +136,7 @@ class Monitor {
  private:
   void place_robot(double t_s);
   void fill_body(double t_s);
-  void evaluate(std::span<const SensorFrame> frames, const Pipeline& pipeline);
+  void evaluate(const Pipeline& pipeline);
   void command(double t_s);
   void thresholds();
 
@@ -152,11 +152,9 @@ class Monitor {
 
   // Robot, per cycle.
   robot::JointHistory<64> history_;
-  std::vector<Eigen::Isometry3d> link_poses_;       // T_base_link at the newest state
-  std::vector<Eigen::Isometry3d> previous_poses_;   // at the state before it
+  std::vector<Eigen::Isometry3d> link_poses_;     // T_base_link at the newest state
+  std::vector<Eigen::Isometry3d> scratch_poses_;  // for the speed and the body's samples
   std::vector<std::optional<std::size_t>> region_link_;
-  double previous_stamp_s_ = 0.0;
-  bool have_previous_ = false;
   double robot_speed_mps_ = 0.0;
   RobotBody body_;
   double body_window_s_ = 0.0;  // the longest sensor period: frames are at most this old
