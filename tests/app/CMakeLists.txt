@@ -6,6 +6,7 @@ sc_add_test(sc_app_test
   LIBS sc_app)
 
 sc_add_test(sc_monitor_test SOURCES monitor_test.cpp LIBS sc_app)
+sc_add_test(sc_validate_test SOURCES validate_test.cpp LIBS sc_app)
 # It replaces malloc to count allocations, which a sanitizer's allocator forbids.
 if(NOT SC_SANITIZE)
   sc_add_test(sc_monitor_no_allocation_test SOURCES monitor_no_allocation_test.cpp

@@ -8,6 +8,7 @@ sc_add_test(sc_safety_test
     watchdog_test.cpp
     static_world_test.cpp
     deviation_test.cpp
+    view_mask_test.cpp
   LIBS sc_safety)
 # It replaces malloc to count allocations, which a sanitizer's allocator forbids.
 if(NOT SC_SANITIZE)

@@ -22,6 +22,7 @@ add_library(sc_app
   scan.cpp
   safety_config.cpp
   sources.cpp
+  validate.cpp
   yaml_reader.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_monitor.cpp)

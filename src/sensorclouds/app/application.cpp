@@ -168,8 +168,13 @@ struct Application::Loader {
 
   CellDevices& cell() {
     if (!app.cell_devices_) {
-      app.robot_cell_ = std::make_unique<sim::RobotCell>(robot::ControllerParams{}, !options.empty_cell);
+      sim::CellOptions cell = options.scenario ? options.scenario->cell : sim::CellOptions{};
+      if (options.empty_cell) cell.person_present = false;
+      app.robot_cell_ = std::make_unique<sim::RobotCell>(cell);
       app.cell_devices_ = std::make_unique<CellDevices>(*app.robot_cell_, seed);
+      if (options.scenario) {
+        for (const SensorFault& f : options.scenario->faults) app.cell_devices_->inject(f);
+      }
     }
     return *app.cell_devices_;
   }
@@ -443,6 +448,11 @@ struct Application::Loader {
     safety::MonitorRobot mr;
     mr.model = model;
     mr.connection = &rcell.controller();
+    if (options.scenario && options.scenario->nan_joints_from_s) {
+      app.faulty_joints_ =
+          std::make_unique<NanJointsFrom>(rcell.controller(), *options.scenario->nan_joints_from_s);
+      mr.connection = app.faulty_joints_.get();
+    }
     mr.T_world_base = rcell.arm().spec().T_world_base;
     mr.link_radius_m = rc.link_radius_m;
     mr.tool_length_m = rc.tool_length_m;
@@ -462,7 +472,8 @@ struct Application::Loader {
         if (!rate) s.where.fail(fmt::format("give the period of '{}': its source has no rate", s.device));
         period = 1.0 / *rate;
       }
-      safety::MonitorSensor ms{s.device, s.points_field, "roi_" + s.device, period, {}, {}, {}};
+      safety::MonitorSensor ms{s.device, s.points_field, "roi_" + s.device, period, {}, {}, {}, {},
+                               Eigen::Isometry3d::Identity()};
       const Device& dev = *app.devices_[*index].device;
       ms.position_m = dev.pose_at(0.0).translation();
       if (dev.intrinsics() && dev.intrinsics()->valid()) {
@@ -472,6 +483,11 @@ struct Application::Loader {
             2.0 * std::atan(0.5 * k.width / k.fx), 2.0 * std::atan(0.5 * k.height / k.fy)};
       } else if (dev.laser()) {
         ms.laser_increment_rad = dev.laser()->angle_increment_rad;
+      }
+      if (dev.kind() == FrameKind::depth_image && !dev.moving() && dev.intrinsics() &&
+          dev.intrinsics()->valid()) {
+        ms.depth_intrinsics = *dev.intrinsics();
+        ms.T_world_sensor = dev.T_world_sensor();
       }
       sensors.push_back(std::move(ms));
       app.monitor_devices_.push_back(*index);

@@ -49,6 +49,9 @@ struct LoadOptions {
   const ModuleRegistry* registry = nullptr;  // null: the built-in modules
   std::filesystem::path world;               // non-empty: overrides safety.world
   bool empty_cell = false;                   // the simulated cell without its person (scan)
+  /// The simulated cell's variant (null: the default cell): the person's walk, injected sensor
+  /// and joint faults (the validation kit's scenarios). empty_cell still takes the person away.
+  std::shared_ptr<const CellScenario> scenario;
 };
 
 /// A device of the application and where its frames come from.
@@ -128,6 +131,7 @@ class Application {
   std::vector<NamedExport> exports_;
   Outputs outputs_;
   std::unique_ptr<robot::RobotModel> robot_model_;  // a URDF the file names
+  std::unique_ptr<robot::RobotConnection> faulty_joints_;  // a scenario's NaN joints
   std::unique_ptr<safety::Monitor> monitor_;
   std::vector<std::size_t> monitor_devices_;
   std::vector<safety::SensorFrame> monitor_frames_;

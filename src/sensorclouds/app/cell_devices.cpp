@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 #include "sensorclouds/modules/depth_inserter.hpp"
@@ -60,8 +61,45 @@ CellDevices::Sensor& CellDevices::sensor_of(const Device& device) {
   throw std::invalid_argument("device '" + device.name() + "' is not one of the cell's sensors");
 }
 
-void CellDevices::render(Device& device, double t) {
-  Sensor& s = sensor_of(device);
+std::string_view name_of(SensorFault::Kind k) {
+  switch (k) {
+    case SensorFault::Kind::drop:
+      return "drop";
+    case SensorFault::Kind::freeze:
+      return "freeze";
+    case SensorFault::Kind::repeat:
+      return "repeat";
+    case SensorFault::Kind::reorder:
+      return "reorder";
+    case SensorFault::Kind::delay:
+      return "delay";
+    case SensorFault::Kind::mask:
+      return "mask";
+  }
+  return "?";
+}
+
+std::optional<robot::JointState> NanJointsFrom::joint_state(double now_s) {
+  std::optional<robot::JointState> s = inner_.joint_state(now_s);
+  if (s && s->stamp_s >= from_s_ - 1e-9) {
+    for (std::size_t j = 0; j < s->count; ++j) s->q_rad[j] = std::numeric_limits<double>::quiet_NaN();
+  }
+  return s;
+}
+
+void CellDevices::inject(const SensorFault& fault) {
+  Device* device = nullptr;
+  for (Device* d : all()) {
+    if (d->name() == fault.device) device = d;
+  }
+  if (device == nullptr)
+    throw std::invalid_argument("no simulated sensor is named '" + fault.device + "'");
+  Sensor& s = sensor_of(*device);
+  s.fault = fault;
+  s.faulty_frames = 0;
+}
+
+void CellDevices::render_at(Device& device, Sensor& s, double t) {
   OwnedFrame& f = device.frame_to_fill();
   if (&device == &rgbd_) {
     cell_.render_rgbd(t, s.rng, rgbd_scratch_);
@@ -87,6 +125,93 @@ void CellDevices::render(Device& device, double t) {
   }
   f.stamp_s = t;
   f.sequence = s.sequence++;
+}
+
+namespace {
+
+// Something 0.4 m in front of the lens over a centred rectangle of 80 % of the image (of the
+// scan's beams): the view a hand or a sheet of cardboard leaves.
+void cover(OwnedFrame& f) {
+  constexpr float kNear = 0.4f;
+  const double side = std::sqrt(0.8);
+  if (float* range = f.column<float>("range")) {
+    const auto n = static_cast<std::size_t>(f.count());
+    const auto skip = static_cast<std::size_t>(0.1 * static_cast<double>(n));
+    for (std::size_t i = skip; i < n - skip; ++i) range[i] = kNear;
+    return;
+  }
+  float* depth = f.column<float>("depth");
+  float* rgb = f.column<float>("rgb");
+  const auto margin = [side](std::uint32_t n) {
+    return static_cast<std::uint32_t>(0.5 * (1.0 - side) * n);
+  };
+  for (std::uint32_t v = margin(f.height); v < f.height - margin(f.height); ++v) {
+    for (std::uint32_t u = margin(f.width); u < f.width - margin(f.width); ++u) {
+      const std::size_t i = std::size_t{v} * f.width + u;
+      if (depth != nullptr) depth[i] = kNear;
+      if (rgb != nullptr) rgb[3 * i] = rgb[3 * i + 1] = rgb[3 * i + 2] = 0.3f;
+    }
+  }
+}
+
+}  // namespace
+
+bool CellDevices::render_faulty(Device& device, Sensor& s, double t) {
+  using Kind = SensorFault::Kind;
+  const double period = 1.0 / rate_hz(device);
+  const int k = s.faulty_frames++;  // 0: the first frame due at or after the fault's time
+  OwnedFrame& f = device.frame_to_fill();
+  const auto again = [&] {  // the held frame once more: its stamp and sequence
+    const std::uint64_t next = s.sequence;
+    render_at(device, s, s.held_stamp_s);
+    f.sequence = s.held_sequence;
+    s.sequence = next;
+  };
+  switch (s.fault->kind) {
+    case Kind::drop:
+      return false;
+    case Kind::delay:
+      if (k < 3) return false;  // in flight
+      render_at(device, s, t - 3.0 * period);
+      return true;
+    case Kind::freeze:
+    case Kind::repeat:
+      if (k == 0) {
+        render_at(device, s, t);
+        s.held_stamp_s = f.stamp_s;
+        s.held_sequence = f.sequence;
+        return true;
+      }
+      if (k == 1 || s.fault->kind == Kind::freeze) {
+        again();
+        return true;
+      }
+      break;
+    case Kind::reorder:
+      if (k == 0) {  // held back: it arrives after the next frame
+        s.held_stamp_s = t;
+        s.held_sequence = s.sequence++;
+        return false;
+      }
+      if (k == 2) {
+        again();
+        return true;
+      }
+      break;
+    case Kind::mask:
+      render_at(device, s, t);
+      cover(f);
+      return true;
+  }
+  render_at(device, s, t);
+  return true;
+}
+
+bool CellDevices::render(Device& device, double t) {
+  Sensor& s = sensor_of(device);
+  if (s.fault && t >= s.fault->from_s - 1e-9) return render_faulty(device, s, t);
+  render_at(device, s, t);
+  return true;
 }
 
 int CellDevices::publish_due(double t) {

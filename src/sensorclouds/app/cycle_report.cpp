@@ -34,7 +34,7 @@ double us(const DurationRing& r) {
 
 CycleReport::CycleReport(const Application& app) {
   for (const AppDevice& d : app.devices()) devices_.push_back({d.device->name()});
-  seen_.assign(devices_.size(), false);
+  taken_.assign(devices_.size(), 0);
   for (const FieldInfo& f : app.pipeline().fields()) {
     if (f.aggregator.empty() && f.type == FieldType::u8 && f.lifetime == Lifetime::frame)
       masks_.push_back({f.name, f.column});
@@ -49,10 +49,11 @@ void CycleReport::update(const Application& app, double stamp_s) {
     DeviceCycle& d = devices_[i];
     const Device& dev = *app.devices()[i].device;
     const std::optional<PointFrame> f = dev.current();
-    d.took = f && (!seen_[i] || f->sequence != d.sequence);
+    // A frame taken this cycle; one that repeats the last (a fault) counts, for the watchdog.
+    d.took = f && dev.frames_taken() != taken_[i];
+    taken_[i] = dev.frames_taken();
     d.points = d.dropped = d.sampled = 0;
     if (!d.took) continue;
-    seen_[i] = true;
     d.sequence = f->sequence;
     d.stamp_s = f->stamp_s;
     d.points = f->count;
@@ -112,7 +113,15 @@ void fill_monitor_frames(Application& app, const CycleReport& report) {
   const std::span<const std::size_t> index = app.monitor_devices();
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const DeviceCycle& d = report.devices()[index[i]];
-    frames[i] = {d.took, d.stamp_s, d.sequence};
+    frames[i] = {d.took, d.stamp_s, d.sequence, {}, 0, 0};
+    const Device& dev = *app.devices()[index[i]].device;
+    if (!d.took || dev.kind() != FrameKind::depth_image) continue;
+    const std::optional<PointFrame> f = dev.current();
+    const FrameColumn* depth = f ? f->find("depth") : nullptr;
+    if (depth == nullptr || depth->type != FieldType::f32) continue;
+    frames[i].depth_m = {static_cast<const float*>(depth->data), f->count};
+    frames[i].width = f->width;
+    frames[i].height = f->height;
   }
 }
 

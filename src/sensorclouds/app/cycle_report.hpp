@@ -53,7 +53,7 @@ class CycleReport {
   std::uint64_t cycle_ = 0;
   double stamp_s_ = 0.0;
   std::vector<DeviceCycle> devices_;
-  std::vector<bool> seen_;
+  std::vector<std::uint64_t> taken_;  // per device: Device::frames_taken() at the last update
   std::vector<Mask> masks_;
   std::vector<std::pair<std::string, std::uint64_t>> found_;
 };

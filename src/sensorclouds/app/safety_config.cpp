@@ -128,7 +128,8 @@ RobotConfig parse_robot(const YamlValue& value,
 
 SafetyConfig parse_safety(const YamlValue& value,
                           const std::function<std::filesystem::path(const std::string&)>& input_path) {
-  const YamlMap m(value, {"world", "tolerance", "hold", "slow_fraction", "deadline", "sensors",
+  const YamlMap m(value, {"world", "tolerance", "hold", "slow_fraction", "deadline",
+                          "detection_margin", "sensors",
                           "regions"});
   SafetyConfig c;
   if (const auto w = m.find("world")) c.world = input_path(w->as_string());
@@ -138,6 +139,7 @@ SafetyConfig parse_safety(const YamlValue& value,
   if (!(c.params.slow_fraction > 0.0 && c.params.slow_fraction < 1.0))
     m.at("slow_fraction").fail("slow_fraction must lie in (0, 1)");
   c.params.deadline_s = non_negative(m, "deadline", c.params.deadline_s);
+  c.params.detection_margin_m = non_negative(m, "detection_margin", c.params.detection_margin_m);
   const YamlValue sensors = m.at("sensors");
   for (const YamlValue& item : sensors.items()) {
     if (item.is_scalar()) {

@@ -61,9 +61,24 @@ ScanResult scan(Application& app, const ScanOptions& options) {
   result.candidates = kept.size();
   std::vector<VoxelIndex>& out = result.world.voxels;
   const int r = options.neighbour_radius;
+  const auto hits_of = [&](const VoxelIndex& w) -> std::uint32_t {
+    if (w.x < 0 || w.y < 0 || w.z < 0 || w.x >= n || w.y >= n || w.z >= n) return 0;
+    const auto it = hits.find(key_of(w, n));
+    return it == hits.end() ? 0 : it->second;
+  };
   for (const auto& [key, count] : kept) {
     const VoxelIndex v = voxel_of(key, n);
-    if (static_cast<double>(count) >= steady) {
+    // Steady: seen often, counting its 26 neighbours' sightings with its own (a surface that
+    // lies on a voxel boundary splits its points between two voxels, by the noise).
+    std::uint64_t around = count;
+    for (int dz = -1; dz <= 1; ++dz) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (dx != 0 || dy != 0 || dz != 0) around += hits_of({v.x + dx, v.y + dy, v.z + dz});
+        }
+      }
+    }
+    if (static_cast<double>(around) >= steady) {
       out.push_back(v);
       continue;
     }

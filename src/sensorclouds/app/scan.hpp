@@ -4,10 +4,11 @@
 // Each cycle the monitor's Deviation processors (with no world yet) mark the voxels that hold
 // the sensor's points and are not the robot (its capsules at the frame's times, plus the
 // margin). A voxel is static when it was marked in at least `min_fraction` of the cycles. Of
-// those seen in fewer than `steady_fraction` of the cycles, one with fewer than `min_neighbours`
-// static voxels within `neighbour_radius` voxels (a cube) is an outlier and removed: noise that
-// recurs by chance stays alone, surfaces do not, and a laser's surface (one beam every few
-// voxels at range) is steady. The voxel grid itself is the voxel filter on the way in.
+// those seen in fewer than `steady_fraction` of the cycles (counting the sightings of its 26
+// neighbours with its own: a surface on a voxel boundary splits its points between two), one
+// with fewer than `min_neighbours` static voxels within `neighbour_radius` voxels (a cube) is an
+// outlier and removed: noise that recurs by chance stays alone, surfaces do not, and a laser's
+// surface (one beam every few voxels at range, a single beam past an edge) is steady. The voxel grid itself is the voxel filter on the way in.
 #pragma once
 
 #include <cstdint>

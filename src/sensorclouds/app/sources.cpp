@@ -115,13 +115,13 @@ void SimSource::publish_next(Device& device) {
 }
 
 void SimSource::prepare_next(Device& device) {
-  cell_.render(device, static_cast<double>(next_) / rate_hz_);
+  publish_prepared_ = cell_.render(device, static_cast<double>(next_) / rate_hz_);
   prepared_ = true;
 }
 
 void SimSource::publish_prepared(Device& device) {
   if (!prepared_) return publish_next(device);
-  device.publish();
+  if (publish_prepared_) device.publish();
   prepared_ = false;
   ++next_;
 }

@@ -74,6 +74,7 @@ class SimSource final : public Source {
   double rate_hz_;
   std::uint64_t next_ = 0;
   bool prepared_ = false;  // frame next_ is rendered, not yet published
+  bool publish_prepared_ = true;  // and is to be (an injected fault may hold it back)
 };
 
 /// What a file sequence or a log says about its device.

@@ -3,7 +3,8 @@ find_package(fmt REQUIRED)
 
 add_library(sc_cli_lib STATIC demo_command.cpp origin_option.cpp status_line.cpp voxelize_command.cpp
                               run_command.cpp replay_command.cpp describe_command.cpp
-                              monitor_command.cpp)
+                              monitor_command.cpp validate_command.cpp validate_report.cpp
+                              bench_stats.cpp)
 target_include_directories(sc_cli_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(sc_cli_lib PUBLIC sc_core sc_io sc_sim sc_tools sc_app CLI11::CLI11 fmt::fmt PRIVATE sc_flags)
 
@@ -22,7 +23,7 @@ endif()
 # `sensorclouds bench`: the peers are optional (peers/, configured after this folder, builds what
 # it finds), hence the generator expressions.
 add_library(sc_cli_bench STATIC bench_cell.cpp bench_command.cpp bench_occupancy.cpp bench_progress.cpp
-                                bench_report.cpp bench_stats.cpp bench_workloads.cpp)
+                                bench_report.cpp bench_workloads.cpp)
 target_link_libraries(sc_cli_bench PUBLIC sc_cli_lib
   PRIVATE sc_flags $<TARGET_NAME_IF_EXISTS:sc_pcl_peer> $<TARGET_NAME_IF_EXISTS:sc_octomap_peer>)
 target_compile_definitions(sc_cli_bench PRIVATE

@@ -20,6 +20,8 @@ Command add_describe(CLI::App& app);
 /// `scan CONFIG.yaml --out W.scw` and `monitor CONFIG.yaml --world W.scw`: the safety monitor.
 Command add_scan(CLI::App& app);
 Command add_monitor(CLI::App& app);
+/// `validate [CONFIG.yaml] --scenarios N`: the safety monitor's validation kit.
+Command add_validate(CLI::App& app);
 /// `sensorclouds bench`: our cycle against PCL and OctoMap (bench_command.cpp).
 Command add_bench(CLI::App& app);
 

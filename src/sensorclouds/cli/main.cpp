@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
       "  sensorclouds demo --duration 30\n"
       "  sensorclouds scan configs/monitor.yaml --out cell.scw\n"
       "  sensorclouds monitor configs/monitor.yaml --world cell.scw --events events.jsonl\n"
+      "  sensorclouds validate --scenarios 100\n"
       "  sensorclouds run configs/cell.yaml --duration 10 --events events.jsonl --record log\n"
       "  sensorclouds replay log --fast\n"
       "  sensorclouds describe configs/cell.yaml\n"
@@ -24,7 +25,8 @@ int main(int argc, char** argv) {
       "Run 'sensorclouds COMMAND --help' for a command's options.");
   app.require_subcommand(1);
   std::map<CLI::App*, sc::cli::Command> commands;
-  for (auto add : {sc::cli::add_demo, sc::cli::add_scan, sc::cli::add_monitor, sc::cli::add_run,
+  for (auto add : {sc::cli::add_demo, sc::cli::add_scan, sc::cli::add_monitor,
+                   sc::cli::add_validate, sc::cli::add_run,
                    sc::cli::add_replay, sc::cli::add_describe, sc::cli::add_voxelize,
                    sc::cli::add_bench}) {
     CLI::App* before = app.get_subcommands({}).empty() ? nullptr : app.get_subcommands({}).back();

@@ -55,6 +55,7 @@ Command add_monitor(CLI::App& app) {
   struct Options {
     std::string config, world;
     LiveOptions live;
+    bool empty_cell = false;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand(
@@ -65,15 +66,20 @@ Command add_monitor(CLI::App& app) {
                   "static world from `sensorclouds scan` (default: the file's safety.world; "
                   "without one the monitor stays in STOP)");
   add_live_options(*sub, o->live);
+  sub->add_flag("--empty-cell", o->empty_cell,
+                "the simulated cell without its person (every STOP or SLOW is then a false one)");
   sub->footer(
       "Examples:\n  sensorclouds scan configs/monitor.yaml --out cell.scw\n"
       "  sensorclouds monitor configs/monitor.yaml --world cell.scw --duration 30 --events "
       "events.jsonl\n"
       "  sensorclouds monitor configs/monitor.yaml --world cell.scw --as-fast-as-possible "
-      "--duration 30");
+      "--duration 30\n"
+      "  sensorclouds monitor configs/monitor.yaml --world cell.scw --empty-cell "
+      "--as-fast-as-possible --duration 600");
   return [o] {
     app::LoadOptions l = load_options(o->live);
     l.world = o->world;
+    l.empty_cell = o->empty_cell;
     const auto application = app::Application::load_file(o->config, l);
     if (application->monitor() == nullptr) {
       throw std::invalid_argument(

@@ -282,4 +282,27 @@ io::WorldFile scan_live(app::Application& a, app::ScanOptions options,
   return r.world;
 }
 
+app::ValidateRun validate_live(const app::AppLoader& load, app::ValidateOptions options) {
+  install_stop_handler();
+  StatusPrinter printer;
+  const auto start = std::chrono::steady_clock::now();
+  auto last = start - std::chrono::seconds(1);
+  options.stop = &g_stop;
+  options.on_progress = [&](std::size_t done, std::size_t total) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last < std::chrono::milliseconds(500) && done != total) return;
+    last = now;
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    const std::string eta =
+        done == 0 ? "-" : format_eta(elapsed / static_cast<double>(done) * static_cast<double>(total - done));
+    printer.print(fmt::format("validate {}/{} scenarios ({:.0f} %), ETA {}", done, total,
+                              100.0 * static_cast<double>(done) / static_cast<double>(total), eta));
+  };
+  app::ValidateRun run = app::validate(load, options);
+  printer.finish();
+  if (run.results.size() < run.scenarios.size())
+    fmt::print(stderr, "stopped: {} of {} scenarios ran\n", run.results.size(), run.scenarios.size());
+  return run;
+}
+
 }  // namespace sc::cli

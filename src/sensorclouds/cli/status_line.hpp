@@ -10,6 +10,7 @@
 #include "sensorclouds/app/cycle_report.hpp"
 #include "sensorclouds/app/runner.hpp"
 #include "sensorclouds/app/scan.hpp"
+#include "sensorclouds/app/validate.hpp"
 #include "sensorclouds/core/pipeline.hpp"
 
 namespace sc::cli {
@@ -40,6 +41,9 @@ int run_live(app::Application& application, const LiveOptions& options);
 /// holds.
 io::WorldFile scan_live(app::Application& application, app::ScanOptions options,
                         const std::filesystem::path& out);
+/// Runs the validation kit with progress and ETA on stderr (Ctrl-C stops after the running
+/// scenarios).
+app::ValidateRun validate_live(const app::AppLoader& load, app::ValidateOptions options);
 /// Replays a recording with progress and ETA on stderr.
 int replay_live(const std::string& dir, bool fast, const std::string& events);
 

@@ -119,6 +119,9 @@ class Device {
     if (f == nullptr) return std::nullopt;
     return f->view();
   }
+  /// Frames taken so far (the pipeline's side): a change means a new frame this cycle, even one
+  /// that repeats the last frame's sequence and stamp.
+  std::uint64_t frames_taken() const { return buffer_.takes(); }
   /// The last frame taken (for inserters that may reuse a recent image), or nullopt.
   std::optional<PointFrame> current() const {
     const OwnedFrame* f = buffer_.current();

@@ -85,6 +85,7 @@ const OwnedFrame* LatestFrame::take() {
   const std::uint8_t old = middle_.exchange(front_, std::memory_order_acq_rel);
   front_ = old & 3;
   taken_ = true;
+  ++takes_;
   return &frames_[front_];
 }
 

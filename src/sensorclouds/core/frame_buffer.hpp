@@ -70,6 +70,8 @@ class LatestFrame {
   }
   /// The frame the last successful take() returned, or null before the first.
   const OwnedFrame* current() const { return taken_ ? &frames_[front_] : nullptr; }
+  /// How many take()s returned a frame (a frame published twice is taken twice).
+  std::uint64_t takes() const { return takes_; }
 
  private:
   static constexpr std::uint8_t kFresh = 4;
@@ -78,6 +80,7 @@ class LatestFrame {
   std::atomic<std::uint8_t> middle_{1};  // index | kFresh
   std::uint8_t front_ = 2;               // consumer's
   bool taken_ = false;
+  std::uint64_t takes_ = 0;
 };
 
 }  // namespace sc

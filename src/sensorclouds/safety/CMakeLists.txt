@@ -10,6 +10,7 @@ add_library(sc_safety
   detection_capability.cpp
   region.cpp
   static_world.cpp
+  view_mask.cpp
   watchdog.cpp)
 target_include_directories(sc_safety PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(sc_safety PUBLIC sc_core sc_robot Eigen3::Eigen PRIVATE fmt::fmt sc_flags)

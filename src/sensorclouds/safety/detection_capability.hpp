@@ -28,6 +28,12 @@ double camera_points_on_object(const CameraGeometry& cam, double object_m, doubl
 double laser_points_on_object(double angle_increment_rad, double object_m, double cluster_m,
                               double distance_m);
 
+/// The fewest points a cluster may have: a camera's noise and dropout put single pixels off
+/// surfaces, so three; a laser's beams are few and their ranges steady, so two adjacent beams
+/// (as a safety laser scanner counts a leg).
+inline constexpr std::uint32_t kCameraMinPoints = 3;
+inline constexpr std::uint32_t kLaserMinPoints = 2;
+
 /// The threshold a sensor must reach: `fraction` of the expected points (the rest may be lost
 /// to dropout, noise and the object's curvature), at least `floor`; 0 expected points give
 /// `floor` too (the object is too small to see at that distance: the caller reports it).

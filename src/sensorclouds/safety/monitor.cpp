@@ -75,6 +75,20 @@ Monitor::Monitor(std::vector<RegionSpec> regions, std::vector<MonitorSensor> sen
   fused_cluster_.assign(regions_.size(), 0);
   sensor_threshold_.assign(sensors_.size() * regions_.size(), 0);
   frame_ok_.assign(sensors_.size(), false);
+  view_mask_.resize(sensors_.size());
+  masked_.assign(sensors_.size(), false);
+  masked_fraction_.assign(sensors_.size(), 0.0);
+  if (world_ != nullptr) {
+    const std::vector<VoxelIndex> voxels = world_->voxels();
+    for (std::size_t s = 0; s < sensors_.size(); ++s) {
+      if (sensors_[s].depth_intrinsics)
+        view_mask_[s].emplace(*sensors_[s].depth_intrinsics, sensors_[s].T_world_sensor,
+                              world_->grid(), voxels);
+    }
+  }
+  std::size_t longest = 0;
+  for (const MonitorSensor& s : sensors_) longest = std::max(longest, s.device.size());
+  mask_detail_.reserve(160 + longest);
   event_.reserve(1024 + 128 * (regions_.size() + sensors_.size()));
 }
 
@@ -181,7 +195,7 @@ void Monitor::before_cycle(double t_s) {
     }
     const double grow =
         spec.ssm ? protective_separation_m(*spec.ssm, robot_speed_mps_, robot_.max_speed_mps) : 0.0;
-    placed_[r] = PlacedRegion(spec.shape, T, grow);
+    placed_[r] = PlacedRegion(spec.shape, T, grow + params_.detection_margin_m);
   }
   thresholds();
 }
@@ -208,7 +222,7 @@ void Monitor::thresholds() {
                                                     spec.density.cluster_m, far)
                           : laser_points_on_object(*sensor.laser_increment_rad, *spec.detect_m,
                                                    spec.density.cluster_m, far);
-        need = min_points_for(expected);
+        need = min_points_for(expected, 0.5, sensor.camera ? kCameraMinPoints : kLaserMinPoints);
       }
       sensor_threshold_[s * R + r] = need;
     }
@@ -264,6 +278,7 @@ const Verdict& Monitor::after_cycle(double t_s, std::span<const SensorFrame> fra
   for (std::size_t s = 0; s < sensors_.size(); ++s) {
     frame_ok_[s] = frames[s].took && watchdog_.frame(s, frames[s].stamp_s, frames[s].sequence);
   }
+  check_masks(frames);
   evaluate(*pipeline_);
   watchdog_.check(t_s, decision_);
   if (world_ == nullptr) {
@@ -278,6 +293,27 @@ const Verdict& Monitor::after_cycle(double t_s, std::span<const SensorFrame> fra
   verdict_ = decision_.end_cycle();
   if (verdict_.changed || !last_command_) command(t_s);
   return verdict_;
+}
+
+void Monitor::check_masks(std::span<const SensorFrame> frames) {
+  for (std::size_t s = 0; s < sensors_.size(); ++s) {
+    if (!view_mask_[s]) continue;
+    if (frame_ok_[s]) {
+      // A new frame decides; without one the last frame's finding stands.
+      masked_fraction_[s] =
+          view_mask_[s]->masked_fraction(frames[s].depth_m, frames[s].width, frames[s].height);
+      masked_[s] = masked_fraction_[s] > view_mask_[s]->params().masked_fraction;
+    }
+    if (!masked_[s]) continue;
+    mask_detail_.clear();
+    fmt::format_to(std::back_inserter(mask_detail_),
+                   "sensor '{}': {:.0f} % of its view is blind or nearer than half the static "
+                   "world's depth (limit {:.0f} %)",
+                   sensors_[s].device, 100.0 * masked_fraction_[s],
+                   100.0 * view_mask_[s]->params().masked_fraction);
+    decision_.fault(Fault::sensor_masked, mask_detail_);
+    frame_ok_[s] = false;  // what a masked sensor shows is not evaluated
+  }
 }
 
 void Monitor::command(double t_s) {
@@ -330,7 +366,7 @@ std::string_view Monitor::event_json(double t_s) {
   event_.append("],\"sensors\":{");
   for (std::size_t s = 0; s < sensors_.size(); ++s) {
     fmt::format_to(out, "{}\"{}\":\"{}\"", s == 0 ? "" : ",", sensors_[s].device,
-                   watchdog_.sensor_healthy(s) ? "ok" : "fault");
+                   masked_[s] ? "masked" : watchdog_.sensor_healthy(s) ? "ok" : "fault");
   }
   event_.append("}}");
   return event_;

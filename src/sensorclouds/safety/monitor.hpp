@@ -39,6 +39,7 @@
 #include "sensorclouds/safety/deviation.hpp"
 #include "sensorclouds/safety/region.hpp"
 #include "sensorclouds/safety/static_world.hpp"
+#include "sensorclouds/safety/view_mask.hpp"
 #include "sensorclouds/safety/watchdog.hpp"
 
 namespace sc::safety {
@@ -53,6 +54,10 @@ struct MonitorSensor {
   std::optional<CameraGeometry> camera;
   std::optional<double> laser_increment_rad;
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+  // A depth camera on a fixed mount: its view of the static world, for the masked-sensor rule
+  // (SensorFrame::depth_m). Unset: the rule does not apply (a laser, a camera on a link).
+  std::optional<PinholeIntrinsics> depth_intrinsics;
+  Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();
 };
 
 /// The robot as the monitor sees it: the chain from the URDF, where its base stands, and the
@@ -71,6 +76,12 @@ struct MonitorParams {
   DecisionParams decision;
   double slow_fraction = 0.3;  // the speed SLOW commands
   double deadline_s = 0.0;     // a cycle longer than this is a fault; 0: none
+  // Every region is watched this much larger than it is (beyond its SSM growth), so that a body
+  // is seen before it reaches the region's edge rather than once enough of it is inside: what
+  // a person covers while the newest frame waits for a cycle (a 25 Hz laser and 30 Hz cycles:
+  // up to 73 ms, 0.12 m at 1.6 m/s) plus the intrusion a sensor needs before its points make a
+  // cluster (two beams on a 70 mm leg: about 0.05 m).
+  double detection_margin_m = 0.2;
 };
 
 /// What one sensor handed over this cycle.
@@ -78,6 +89,9 @@ struct SensorFrame {
   bool took = false;
   double stamp_s = 0.0;
   std::uint64_t sequence = 0;
+  // A depth camera's image (metres, NaN invalid), for the masked-sensor rule; empty otherwise.
+  std::span<const float> depth_m;
+  std::uint32_t width = 0, height = 0;
 };
 
 class Monitor {
@@ -104,6 +118,7 @@ class Monitor {
 
   const std::vector<RegionSpec>& regions() const { return regions_; }
   const std::vector<MonitorSensor>& sensors() const { return sensors_; }
+  const MonitorParams& params() const { return params_; }
   const Verdict& verdict() const { return verdict_; }
   SafetyState state() const { return decision_.state(); }
   bool has_world() const { return world_ != nullptr; }
@@ -125,7 +140,16 @@ class Monitor {
   std::uint32_t sensor_threshold(std::size_t s, std::size_t r) const {
     return sensor_threshold_[s * regions_.size() + r];
   }
-  bool sensor_healthy(std::size_t s) const { return watchdog_.sensor_healthy(s); }
+  bool sensor_healthy(std::size_t s) const {
+    return watchdog_.sensor_healthy(s) && !masked_[s];
+  }
+  /// Whether sensor s's last frame was masked (ViewMask), and the fraction of its view that was.
+  bool sensor_masked(std::size_t s) const { return masked_[s]; }
+  double masked_fraction(std::size_t s) const { return masked_fraction_[s]; }
+  /// Sensor s's view of the static world (null: the masked-sensor rule does not apply to it).
+  const ViewMask* view_mask(std::size_t s) const {
+    return view_mask_[s] ? &*view_mask_[s] : nullptr;
+  }
   /// The last command sent (nullopt before the first change of state).
   const std::optional<robot::RobotCommand>& last_command() const { return last_command_; }
 
@@ -139,6 +163,7 @@ class Monitor {
   void evaluate(const Pipeline& pipeline);
   void command(double t_s);
   void thresholds();
+  void check_masks(std::span<const SensorFrame> frames);
 
   std::vector<RegionSpec> regions_;
   std::vector<MonitorSensor> sensors_;
@@ -169,6 +194,10 @@ class Monitor {
   std::vector<ClusterCounter> fused_counter_;   // [r]
   std::vector<std::uint32_t> sensor_cluster_, fused_cluster_, sensor_threshold_;
   std::vector<bool> frame_ok_;
+  std::vector<std::optional<ViewMask>> view_mask_;
+  std::vector<bool> masked_;
+  std::vector<double> masked_fraction_;
+  std::string mask_detail_;
   std::string event_;
 };
 

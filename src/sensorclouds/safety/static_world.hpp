@@ -47,6 +47,8 @@ class StaticWorld {
   bool occupied(VoxelIndex v) const { return occupied_.contains(v); }
   bool near(VoxelIndex v) const { return near_.contains(v); }
   std::size_t size() const { return occupied_.size(); }
+  /// The world's voxels, in no particular order.
+  std::vector<VoxelIndex> voxels() const { return occupied_.voxels(); }
   std::size_t near_size() const { return near_.size(); }
 
  private:

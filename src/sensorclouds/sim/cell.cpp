@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <span>
 
 namespace sc::sim {
 namespace {
@@ -10,6 +11,17 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 // Where an absent person stands: far below the floor, out of every sensor's view.
 const Eigen::Vector3d kAway(0.0, 0.0, -50.0);
+
+void move_away(std::span<Shape> shapes) {
+  for (Shape& s : shapes) {
+    if (auto* c = std::get_if<Capsule>(&s.geometry)) {
+      c->a += kAway;
+      c->b += kAway;
+    } else if (auto* sp = std::get_if<Sphere>(&s.geometry)) {
+      sp->centre += kAway;
+    }
+  }
+}
 
 std::vector<Surface> all_surfaces(const CellLayout& layout, const Arm& arm,
                                   const WalkingPerson& person) {
@@ -54,7 +66,12 @@ LaserScannerSpec cell_laser_scanner_spec() {
 }
 
 RobotCell::RobotCell(const robot::ControllerParams& controller, bool person_present)
-    : person_present_(person_present),
+    : RobotCell(CellOptions{.controller = controller, .person_present = person_present}) {}
+
+RobotCell::RobotCell(const CellOptions& options)
+    : person_present_(options.person_present),
+      hidden_from_rgbd_(options.person_hidden_from_rgbd),
+      hidden_from_laser_(options.person_hidden_from_laser),
       layout_(make_cell_layout()),
       arm_(),
       controller_(std::make_shared<robot::SimulatedController>(
@@ -62,8 +79,8 @@ RobotCell::RobotCell(const robot::ControllerParams& controller, bool person_pres
             const JointAngles a = arm.joint_angles(tau_s);
             std::copy(a.begin(), a.end(), q.begin());
           },
-          6, controller)),
-      person_(),
+          6, options.controller)),
+      person_(options.person),
       static_scene_(layout_.shapes),
       surfaces_(all_surfaces(layout_, arm_, person_)),
       rgbd_(cell_rgbd_depth_camera(), 30.0, static_scene_),
@@ -108,16 +125,7 @@ std::vector<Capsule> RobotCell::person_capsules(double t_s) const {
 std::vector<Shape> RobotCell::moving_shapes(double t_s) const {
   std::vector<Shape> shapes = arm_.shapes(joint_angles(t_s));
   std::vector<Shape> body = person_.shapes(t_s);
-  if (!person_present_) {
-    for (Shape& s : body) {
-      if (auto* c = std::get_if<Capsule>(&s.geometry)) {
-        c->a += kAway;
-        c->b += kAway;
-      } else if (auto* sp = std::get_if<Sphere>(&s.geometry)) {
-        sp->centre += kAway;
-      }
-    }
-  }
+  if (!person_present_) move_away(body);
   shapes.insert(shapes.end(), body.begin(), body.end());
   return shapes;
 }
@@ -129,18 +137,25 @@ Scene RobotCell::scene_at(double t_s) const {
   return Scene(std::move(shapes));
 }
 
+std::vector<Shape> RobotCell::shapes_seen(double t_s, bool hidden) const {
+  std::vector<Shape> shapes = moving_shapes(t_s);
+  // Away as the absent person is; the ids stay the person's.
+  if (hidden) move_away(std::span(shapes).subspan(Arm::kShapeCount));
+  return shapes;
+}
+
 RgbdFrame RobotCell::render_rgbd(double t_s, std::mt19937_64& rng) const {
-  const std::vector<Shape> moving = moving_shapes(t_s);
+  const std::vector<Shape> moving = shapes_seen(t_s, hidden_from_rgbd_);
   return rgbd_.render(moving_view(moving), surfaces_, rng);
 }
 
 void RobotCell::render_rgbd(double t_s, std::mt19937_64& rng, RgbdFrame& out) const {
-  const std::vector<Shape> moving = moving_shapes(t_s);
+  const std::vector<Shape> moving = shapes_seen(t_s, hidden_from_rgbd_);
   rgbd_.render(moving_view(moving), surfaces_, rng, out);
 }
 
 RgbdFrame RobotCell::render_rgbd_noiseless(double t_s) const {
-  const std::vector<Shape> moving = moving_shapes(t_s);
+  const std::vector<Shape> moving = shapes_seen(t_s, hidden_from_rgbd_);
   return rgbd_.render_noiseless(moving_view(moving), surfaces_);
 }
 
@@ -155,12 +170,12 @@ ThermalImage RobotCell::render_thermal_noiseless(double t_s) const {
 }
 
 LaserScan RobotCell::render_laser(double t_s, std::mt19937_64& rng) const {
-  const std::vector<Shape> moving = moving_shapes(t_s);
+  const std::vector<Shape> moving = shapes_seen(t_s, hidden_from_laser_);
   return laser_.render(moving_view(moving), rng);
 }
 
 LaserScan RobotCell::render_laser_noiseless(double t_s) const {
-  const std::vector<Shape> moving = moving_shapes(t_s);
+  const std::vector<Shape> moving = shapes_seen(t_s, hidden_from_laser_);
   return laser_.render_noiseless(moving_view(moving));
 }
 

@@ -42,6 +42,19 @@ DepthCamera cell_rgbd_depth_camera();
 ThermalCameraSpec cell_thermal_camera_spec();
 LaserScannerSpec cell_laser_scanner_spec();
 
+// What a cell may differ in from the default one (the validation kit's scenarios).
+struct CellOptions {
+  robot::ControllerParams controller;
+  // false: the person stays away (below the floor, out of every sensor's view), as a cell is
+  // when its static world is scanned.
+  bool person_present = true;
+  WalkingPersonSpec person = cell_person_spec();
+  // The RGB-D camera's (the laser's) view of the person is blocked: rendered without them, as
+  // behind an obstacle that sensor cannot see past.
+  bool person_hidden_from_rgbd = false;
+  bool person_hidden_from_laser = false;
+};
+
 // Renders are const but not thread-safe: each sensor reuses scratch buffers between frames, so
 // render one frame per sensor at a time (different sensors may run on different threads).
 class RobotCell {
@@ -49,7 +62,10 @@ class RobotCell {
   // `person_present` false: the person stays away (below the floor, out of every view), as a
   // cell is when its static world is scanned.
   explicit RobotCell(const robot::ControllerParams& controller = {}, bool person_present = true);
+  explicit RobotCell(const CellOptions& options);
   bool person_present() const { return person_present_; }
+  bool person_hidden_from_rgbd() const { return hidden_from_rgbd_; }
+  bool person_hidden_from_laser() const { return hidden_from_laser_; }
 
   const CellLayout& layout() const { return layout_; }
   const Arm& arm() const { return arm_; }
@@ -118,11 +134,15 @@ class RobotCell {
   bool visible_from_thermal(const Eigen::Vector3d& p_world, double t_s, double tolerance_m) const;
 
  private:
+  // The arm's shapes, and the person's unless `hidden` (that sensor's view of them blocked).
+  std::vector<Shape> shapes_seen(double t_s, bool hidden) const;
   MovingShapes moving_view(const std::vector<Shape>& shapes) const {
     return {first_arm_id(), shapes};
   }
 
   bool person_present_ = true;
+  bool hidden_from_rgbd_ = false;
+  bool hidden_from_laser_ = false;
   CellLayout layout_;
   Arm arm_;
   std::shared_ptr<robot::SimulatedController> controller_;

@@ -41,11 +41,9 @@ constexpr double kTurnToFaceS = 1.0;
 constexpr double kTurnRoundS = 1.2;
 
 // Body dimensions for a 1.75 m person (proportions as props.hpp's standing person), scaled.
-constexpr double kLegRadius = 0.075;
 constexpr double kLegLength = 0.83;       // hip to ankle centre
 constexpr double kFootClearance = 0.005;  // the lower foot hovers this far above the floor
 constexpr double kHipY = 0.09;
-constexpr double kStandingHipZ = kLegRadius + kFootClearance + kLegLength;
 constexpr double kTorsoY = 0.07, kTorsoLoZ = 1.00, kTorsoHiZ = 1.31, kTorsoRadius = 0.13;
 constexpr double kShoulderY = 0.23, kShoulderZ = 1.40;
 constexpr double kUpperArmLength = 0.29, kUpperArmRadius = 0.045;
@@ -87,8 +85,9 @@ std::vector<Shape> body_shapes(const PersonPose& pose, const WalkingPersonSpec& 
   const double leg_right = amplitude * spec.leg_swing_rad * swing;
   const double arm_right = -amplitude * spec.arm_swing_rad * swing;  // arms swing against legs
   // The pelvis drops as the legs spread: the lower ankle keeps its clearance above the floor.
-  const double hip_z = kLegRadius + kFootClearance + kLegLength * std::cos(leg_right);
-  const double dz = hip_z - kStandingHipZ;
+  const double leg_radius = spec.leg_radius_m * (1.75 / spec.height_m);  // unscaled, as below
+  const double hip_z = leg_radius + kFootClearance + kLegLength * std::cos(leg_right);
+  const double dz = hip_z - (leg_radius + kFootClearance + kLegLength);
 
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translation() = Eigen::Vector3d(pose.xy.x(), pose.xy.y(), 0.0);
@@ -113,7 +112,7 @@ std::vector<Shape> body_shapes(const PersonPose& pose, const WalkingPersonSpec& 
     const double arm = right ? arm_right : -arm_right;
     const Eigen::Vector3d hip(0.0, side * kHipY, hip_z);
     put(right ? BodyPart::right_leg : BodyPart::left_leg,
-        capsule(hip, hip + kLegLength * swung_down(leg), kLegRadius));
+        capsule(hip, hip + kLegLength * swung_down(leg), leg_radius));
     put(right ? BodyPart::torso_right : BodyPart::torso_left,
         capsule({0.0, side * kTorsoY, kTorsoLoZ + dz}, {0.0, side * kTorsoY, kTorsoHiZ + dz},
                 kTorsoRadius));
@@ -185,10 +184,11 @@ WalkingPersonSpec cell_person_spec() {
 WalkingPerson::WalkingPerson(WalkingPersonSpec spec)
     : spec_(std::move(spec)), surfaces_(person_surfaces()) {
   if (spec_.path.size() < 2 || !(spec_.speed_mps > 0.0) || !(spec_.accel_mps2 > 0.0) ||
-      !(spec_.height_m > 0.0) || !(spec_.stride_m > 0.0) || !(spec_.stand_s >= 0.0)) {
+      !(spec_.height_m > 0.0) || !(spec_.stride_m > 0.0) || !(spec_.stand_s >= 0.0) ||
+      !(spec_.leg_radius_m > 0.0)) {
     throw std::invalid_argument(
-        "sc::sim::WalkingPerson: needs two path points and positive speed, acceleration, height "
-        "and stride");
+        "sc::sim::WalkingPerson: needs two path points and positive speed, acceleration, height, "
+        "stride and leg radius");
   }
   cumulative_m_.push_back(0.0);
   for (std::size_t i = 1; i < spec_.path.size(); ++i) {

@@ -59,6 +59,7 @@ struct WalkingPersonSpec {
   double corner_radius_m = 0.35;  // heading blends over this distance either side of a corner
   double leg_swing_rad = 0.35;    // at full speed
   double arm_swing_rad = 0.30;
+  double leg_radius_m = 0.075;  // the legs' capsules, at the person's height (0.035: a 70 mm leg)
 };
 
 // The cell's person: waits at (-1.8, -3.45) outside the door in the wall y = -3, walks in

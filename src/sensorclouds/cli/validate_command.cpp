@@ -1,0 +1,98 @@
+// sensorclouds validate APP.yaml --scenarios N --seed S: the validation kit (app/validate.hpp)
+// with progress and an ETA, a table of misses, false stops, response times and faults, and
+// the same as JSON.
+#include <fmt/core.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <system_error>
+#include <unistd.h>
+
+#include "sensorclouds/app/application.hpp"
+#include "sensorclouds/app/embedded_cell.hpp"
+#include "sensorclouds/app/validate.hpp"
+#include "sensorclouds/cli/commands.hpp"
+#include "sensorclouds/cli/status_line.hpp"
+#include "sensorclouds/cli/validate_report.hpp"
+
+namespace sc::cli {
+
+Command add_validate(CLI::App& app) {
+  struct Options {
+    std::string config, world, json;
+    std::size_t scenarios = 100;
+    std::optional<std::size_t> faults;
+    std::uint64_t seed = 1;
+    unsigned jobs = 0;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand(
+      "validate", "Validate a safety monitor in the simulated cell: randomized approaches and "
+                  "injected faults against the cell's ground truth (misses, false stops, "
+                  "response times, faults that reached STOP in time)");
+  sub->add_option("config", o->config,
+                  "application file on the simulated cell with a safety: section (default: the "
+                  "built-in configs/monitor.yaml)");
+  sub->add_option("--scenarios", o->scenarios, "randomized approaches")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--faults", o->faults, "fault injections (default: scenarios / 10, at least 1)");
+  sub->add_option("--seed", o->seed, "draws every scenario (the same seed, the same scenarios)")
+      ->capture_default_str();
+  sub->add_option("--world", o->world,
+                  "static world from `sensorclouds scan` (default: scanned first, into a "
+                  "temporary file)");
+  sub->add_option("--jobs", o->jobs, "scenarios run in parallel (default: one per core)");
+  sub->add_option("--json", o->json, "also write the report, every scenario included, as JSON");
+  sub->footer(
+      "Approaches at 0.5 to 2.0 m/s: walk in, start unseen by a sensor, along the camera's axis, "
+      "stand still inside, a 70 mm leg only the laser sees, pass by; faults: a safety sensor's "
+      "frames dropped, frozen, repeated, reordered, delayed, a masked camera, NaN joints. Exit "
+      "code 0 when every limit holds, 1 otherwise.\nExamples:\n"
+      "  sensorclouds validate --scenarios 100\n"
+      "  sensorclouds validate configs/monitor.yaml --scenarios 1000 --seed 7 --json v.json");
+  return [o] {
+    const bool builtin = o->config.empty();
+    const std::string text = builtin ? std::string(app::embedded_monitor_yaml()) : std::string();
+    const app::AppLoader load = [o, builtin, text](const app::LoadOptions& l) {
+      return builtin ? app::Application::load_text(text, "monitor.yaml (built in)", ".", l)
+                     : app::Application::load_file(o->config, l);
+    };
+    std::filesystem::path world = o->world;
+    struct Remove {
+      std::filesystem::path p;
+      ~Remove() {
+        std::error_code ec;
+        if (!p.empty()) std::filesystem::remove(p, ec);
+      }
+    } remove;
+    if (world.empty()) {
+      world = std::filesystem::temp_directory_path() /
+              fmt::format("sensorclouds-validate-{}.scw", ::getpid());
+      remove.p = world;
+      app::LoadOptions l;
+      l.empty_cell = true;
+      const auto scanning = load(l);
+      fmt::print("scanning the empty cell's static world\n");
+      scan_live(*scanning, {}, world);
+    }
+    app::ValidateOptions v;
+    v.approaches = o->scenarios;
+    v.faults = o->faults.value_or(std::max<std::size_t>(1, o->scenarios / 10));
+    v.seed = o->seed;
+    v.jobs = o->jobs;
+    v.world = world;
+    const app::ValidateRun run = validate_live(load, v);
+    const ValidateSummary s = summarize(run);
+    fmt::print("{}", validation_table(run, s));
+    if (!o->json.empty()) {
+      std::ofstream f(o->json);
+      f << validation_json(run, s, o->seed) << '\n';
+      if (!f) throw io::FileError(o->json, "cannot write the report");
+    }
+    return s.passed && run.results.size() == run.scenarios.size() ? kOk : kFailed;
+  };
+}
+
+}  // namespace sc::cli
