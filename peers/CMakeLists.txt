@@ -1,5 +1,5 @@
 # The libraries we compare ourselves with, behind interfaces that name none of their types.
-find_package(PCL 1.10 QUIET COMPONENTS common filters)
+find_package(PCL 1.10 QUIET COMPONENTS common filters registration)
 if(PCL_FOUND)
   # Compiled with PCL's flags only: Debian's PCL is built for baseline x86-64, and Eigen's
   # alignment (part of the ABI) differs under -march=native.

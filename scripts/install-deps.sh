@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
-  libeigen3-dev libtbb-dev libyaml-cpp-dev libcli11-dev libfmt-dev libspdlog-dev liblzf-dev
+  libeigen3-dev libnanoflann-dev libtbb-dev libyaml-cpp-dev libcli11-dev libfmt-dev libspdlog-dev liblzf-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libtiff-dev libpng-dev zlib1g-dev
   libpcl-dev liboctomap-dev

@@ -2,11 +2,12 @@
 # `demo` / `run` / `replay` / `describe` commands through the binary.
 sc_add_test(sc_app_test
   SOURCES yaml_errors_test.cpp registry_test.cpp yaml_vs_cpp_test.cpp record_replay_test.cpp
-          describe_test.cpp sources_test.cpp
+          describe_test.cpp sources_test.cpp recording_test.cpp
   LIBS sc_app)
 
 sc_add_test(sc_monitor_test SOURCES monitor_test.cpp LIBS sc_app)
 sc_add_test(sc_validate_test SOURCES validate_test.cpp LIBS sc_app)
+sc_add_test(sc_scan_icp_test SOURCES scan_icp_test.cpp LIBS sc_app)
 # It replaces malloc to count allocations, which a sanitizer's allocator forbids.
 if(NOT SC_SANITIZE)
   sc_add_test(sc_monitor_no_allocation_test SOURCES monitor_no_allocation_test.cpp

@@ -2,12 +2,14 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <string>
 
 #include "app_test_util.hpp"
+#include "pcd_recording.hpp"
 
 namespace {
 
@@ -120,6 +122,157 @@ TEST(Cli, ScanThenMonitorWritesStateChanges) {
   EXPECT_EQ(bad.code, 2) << bad.output;
   EXPECT_NE(bad.output.find(world), std::string::npos) << bad.output;
   EXPECT_EQ(bad.output.find("RUN"), std::string::npos) << bad.output;
+}
+
+// Users' own recordings end to end: a camera's PCD files of the simulated cell (the person
+// absent) scanned for their first second, then a recording of the person walking in through
+// the door monitored frame by frame. The events' times are data times; STOP comes once the
+// simulator says the body came into the watched region (the box grown by the detection
+// margin), and no later than one frame after it entered the box itself; without the margin,
+// after it entered; RUN never without a world.
+TEST(Cli, ARecordingIsScannedThenMonitoredFrameByFrame) {
+  namespace fs = std::filesystem;
+  sc::app::test::TempDir tmp;
+  // Off the arm's side, looking at the door: the person walks in through its view.
+  const sc::sim::DepthCamera camera =
+      sc::app::test::recording_camera(200, 150, {1.5, -1.5, 2.5}, 190.0, 24.0);
+  std::vector<double> empty_stamps, walk_stamps;
+  for (int k = 0; k <= 45; ++k) empty_stamps.push_back(k / 30.0);
+  // Stamps as a real capture has them: not exactly periodic.
+  for (int k = 0; k <= 48; ++k) walk_stamps.push_back(2.0 + k / 30.0 + 0.002 * ((k * 7) % 3 - 1));
+  const sc::sim::RobotCell empty_cell(sc::robot::ControllerParams{}, false);
+  const sc::sim::RobotCell cell;
+  sc::app::test::write_recording(tmp.path() / "empty", empty_cell, camera, empty_stamps, "");
+  sc::app::test::write_recording(tmp.path() / "walk", cell, camera, walk_stamps);
+
+  const std::array<double, 3> lo = {-2.4, -2.7, 0.0}, hi = {-1.2, -1.5, 2.0};
+  const double margin_m = 0.2;
+  const auto app = [&](const std::string& name, const std::string& source, double margin) {
+    const fs::path file = tmp.path() / name;
+    std::ofstream(file) << fmt::format(R"(grid: {{voxels: 256, resolution: 0.025, origin: center}}
+options: {{rate: 30}}
+devices:
+  - name: cam0
+    source: {}
+    mount: viewpoint
+    inserters: [{{module: points, points: points_cam0}}]
+aggregators:
+  - {{module: mean, fields: [x, y, z]}}
+  - {{module: count, fields: [points_cam0]}}
+safety:
+  detection_margin: {}
+  sensors: [cam0]
+  regions:
+    - {{name: door, kind: protective, box: {{min: [{}, {}, {}], max: [{}, {}, {}]}},
+       density: {{points: 8, cluster: 0.1}}}}
+)",
+                                       source, margin, lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]);
+    return file.string();
+  };
+  const std::string walk = R"({pcd: {files: "walk/*.pcd", stamps: walk/stamps.csv}})";
+  const std::string scan_yaml =
+      app("scan.yaml", R"({pcd: {files: "empty/*.pcd", rate: 30}})", margin_m);
+  const std::string walk_yaml = app("walk.yaml", walk, margin_m);
+  // The region watched as it is, without the margin that sees a body coming.
+  const std::string tight_yaml = app("tight.yaml", walk, 0.0);
+
+  const std::string world = (tmp.path() / "w.scw").string();
+  const Result scan = run("scan " + scan_yaml + " --out " + world + " --until 1.0");
+  ASSERT_EQ(scan.code, 0) << scan.output;
+  EXPECT_NE(scan.output.find("from 31 cycles (1.00 s of data"), std::string::npos) << scan.output;
+
+  // Without a world the monitor never runs the robot.
+  const std::string blind = (tmp.path() / "blind.jsonl").string();
+  const Result no_world = run("monitor " + walk_yaml + " --fast --events " + blind);
+  ASSERT_EQ(no_world.code, 0) << no_world.output;
+  std::ifstream blind_in(blind);
+  for (std::string line; std::getline(blind_in, line);)
+    EXPECT_EQ(line.find("\"state\":\"RUN\""), std::string::npos) << line;
+
+  // The state changes of a monitor run: (t, state).
+  const auto monitor = [&](const std::string& yaml, const std::string& out) {
+    std::vector<std::pair<double, std::string>> changes;
+    const Result mon = run("monitor " + yaml + " --world " + world + " --fast --events " + out);
+    EXPECT_EQ(mon.code, 0) << mon.output;
+    EXPECT_NE(mon.output.find("49 cycles"), std::string::npos) << "every frame: " << mon.output;
+    std::ifstream in(out);
+    for (std::string line; std::getline(in, line);) {
+      const std::size_t t = line.find("\"t\":"), st = line.find("\"state\":\"");
+      EXPECT_TRUE(t != std::string::npos && st != std::string::npos) << line;
+      if (t == std::string::npos || st == std::string::npos) continue;
+      changes.emplace_back(std::stod(line.substr(t + 4)),
+                           line.substr(st + 9, line.find('"', st + 9) - st - 9));
+    }
+    return changes;
+  };
+  const auto changes = monitor(walk_yaml, (tmp.path() / "ev.jsonl").string());
+  const auto tight = monitor(tight_yaml, (tmp.path() / "tight.jsonl").string());
+  ASSERT_GE(changes.size(), 2u);
+  ASSERT_GE(tight.size(), 2u);
+
+  // Ground truth at the recording's stamps: the first frame with a point of the body within
+  // the margin of the box (what the monitor watches), and inside the box itself.
+  const auto body_within = [&](double t, double grow) {
+    for (const sc::sim::Capsule& c : cell.person_capsules(t)) {
+      for (int k = 0; k <= 64; ++k) {
+        const Eigen::Vector3d p = c.a + (c.b - c.a) * (k / 64.0);
+        double d2 = 0.0;
+        for (int i = 0; i < 3; ++i) {
+          const double out = std::max({lo[i] - p[i], 0.0, p[i] - hi[i]});
+          d2 += out * out;
+        }
+        if (std::sqrt(d2) <= c.radius_m + grow) return true;
+      }
+    }
+    return false;
+  };
+  double t_near = -1.0, t_enter = -1.0;
+  for (const double t : walk_stamps) {
+    if (t_near < 0.0 && body_within(t, margin_m)) t_near = t;
+    if (t_enter < 0.0 && body_within(t, 0.0)) t_enter = t;
+  }
+  RecordProperty("body_near_s", std::to_string(t_near));
+  RecordProperty("body_inside_s", std::to_string(t_enter));
+  RecordProperty("stop_s", std::to_string(changes[1].first));
+  RecordProperty("stop_without_margin_s", std::to_string(tight[1].first));
+  ASSERT_GT(t_near, 2.6) << "the person must come after the monitor could run";
+  ASSERT_GT(t_enter, 0.0) << "the person must enter the region within the recording";
+
+  // RUN after the hold time from the first frame (clear, with a world), then STOP for the
+  // person: not before they came near, at most one frame period after they entered (k = 1).
+  EXPECT_EQ(changes[0].second, "RUN");
+  EXPECT_NEAR(changes[0].first, walk_stamps.front() + 0.5, 1.0 / 30.0 + 1e-3);
+  EXPECT_EQ(changes[1].second, "STOP");
+  EXPECT_GE(changes[1].first, t_near - 1e-3);
+  EXPECT_LE(changes[1].first, t_enter + 1.0 / 30.0 + 1e-3);
+  // Without the margin the STOP comes after the body entered, once enough of it is inside to
+  // make a cluster of the density's points (the intrusion the margin is there to see coming).
+  EXPECT_EQ(tight[1].second, "STOP");
+  EXPECT_GE(tight[1].first, t_enter - 1e-3);
+  // The event's time is a frame's stamp (data time), to the event's millisecond.
+  const double t_stop = changes[1].first;
+  const double nearest = *std::min_element(
+      walk_stamps.begin(), walk_stamps.end(),
+      [&](double a, double b) { return std::abs(a - t_stop) < std::abs(b - t_stop); });
+  EXPECT_NEAR(t_stop, nearest, 0.5e-3);
+}
+
+// The shipped example for recordings loads once its recording is there.
+TEST(Cli, TheRecordingExampleDescribesItsRecording) {
+  sc::app::test::TempDir tmp;
+  const sc::sim::RobotCell cell(sc::robot::ControllerParams{}, false);
+  sc::app::test::write_recording(
+      tmp.path() / "rec" / "cam0", cell,
+      sc::app::test::recording_camera(64, 48, {2.0, 1.2, 2.8}, 208.5, 39.0), {12.0, 12.04, 12.07});
+  std::filesystem::copy_file(std::string(SC_SOURCE_DIR) + "/configs/recording.yaml",
+                             tmp.path() / "recording.yaml");
+  const Result r = run("describe " + (tmp.path() / "recording.yaml").string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("PCD 3 file(s)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("stamped 12.000 to 12.070 s"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("at its files' VIEWPOINT, fixed at (2.000, 1.200, 2.800)"),
+            std::string::npos)
+      << r.output;
 }
 
 }  // namespace

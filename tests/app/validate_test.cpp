@@ -10,6 +10,7 @@
 #include <set>
 #include <string>
 
+#include "sensorclouds/app/cycle_report.hpp"
 #include "sensorclouds/app/embedded_cell.hpp"
 #include "sensorclouds/app/scan.hpp"
 #include "sensorclouds/io/world_file.hpp"
@@ -134,6 +135,69 @@ TEST_F(ValidateKit, WithOneOfTwoSensorsBlockedThePersonStillCausesStop) {
     ASSERT_TRUE(r.response_s.has_value());
     EXPECT_LE(*r.response_s, 1.0 / 25.0 + 0.010);
   }
+}
+
+// The empty cell, something covering the middle quarter of the camera's view from 3 s (too
+// little for the masked rule, which needs 60 %): off by default, nothing is there and the arm
+// runs on; with unseen_is_occupied the protective cells the cover hides count as occupied and
+// the arm stops. Either way the arm's own shadow alone never stops it (RUN from 1 s to 3 s).
+TEST_F(ValidateKit, UnseenProtectiveCellsCountAsOccupiedOnlyWhenAsked) {
+  struct Outcome {
+    bool ran_before = true;  // RUN in every cycle from 1 s to 3 s
+    bool stopped_after = false;
+    std::uint32_t unseen_before = 0, unseen_after = 0;
+  };
+  const auto run = [&](bool unseen_is_occupied) {
+    std::string text(embedded_monitor_yaml());
+    if (unseen_is_occupied) {
+      const std::size_t at = text.find("\nsafety:\n");
+      EXPECT_NE(at, std::string::npos);
+      text.insert(at + 9, "  unseen_is_occupied: true\n");
+    }
+    auto scenario = std::make_shared<CellScenario>();
+    scenario->cell.person_present = false;
+    scenario->faults.push_back({.device = "rgbd", .kind = SensorFault::Kind::mask, .from_s = 3.0,
+                                .area = 0.25});
+    LoadOptions o;
+    o.world = *world_;
+    o.threads = 1;
+    o.scenario = scenario;
+    auto app = loader(text)(o);
+    safety::Monitor& m = *app->monitor();
+    EXPECT_EQ(m.params().unseen_is_occupied, unseen_is_occupied);
+    CycleReport report(*app);
+    Outcome out;
+    for (int k = 0; k < 150; ++k) {  // 5 s at 30 Hz
+      const double t = k / 30.0;
+      for (AppDevice& d : app->devices()) d.source->publish_due(*d.device, t);
+      m.before_cycle(t);
+      app->pipeline().execute();
+      report.update(*app, t);
+      fill_monitor_frames(*app, report);
+      const safety::Verdict& v = m.after_cycle(t, app->monitor_frames(), 0.0);
+      EXPECT_FALSE(m.sensor_masked(0)) << "a quarter of the view is not a masked camera";
+      std::uint32_t unseen = 0;
+      for (std::size_t r = 0; r < m.regions().size(); ++r) unseen += m.unseen_cells(r);
+      if (t >= 1.0 && t < 3.0) {
+        out.ran_before &= v.state == safety::SafetyState::run;
+        out.unseen_before = std::max(out.unseen_before, unseen);
+      }
+      if (t >= 3.2) {
+        out.stopped_after |= v.state == safety::SafetyState::stop;
+        out.unseen_after = std::max(out.unseen_after, unseen);
+      }
+    }
+    return out;
+  };
+  const Outcome off = run(false);
+  EXPECT_TRUE(off.ran_before);
+  EXPECT_FALSE(off.stopped_after) << "off by default: a cover alone does not stop the arm";
+  EXPECT_EQ(off.unseen_after, 0u);
+  const Outcome on = run(true);
+  EXPECT_TRUE(on.ran_before) << "the arm's own shadow must not stop it";
+  EXPECT_EQ(on.unseen_before, 0u);
+  EXPECT_TRUE(on.stopped_after);
+  EXPECT_GT(on.unseen_after, 0u);
 }
 
 TEST_F(ValidateKit, TheSeedAloneDrawsTheScenarios) {

@@ -102,9 +102,9 @@ TEST_F(YamlErrors, UnknownKeyIsAnError) {
   expect_at(error_of(text), text, "low", "processors[0].low", "unknown key 'low'");
   const std::string top = replaced(kValid, "grid:", "gird:");
   expect_at(error_of(top), top, "gird", "gird", "unknown key 'gird'");
-  const std::string dev =
-      replaced(kValid, "    inserters: [points]", "    inserters: [points]\n    pose: [0, 0, 0]");
-  expect_at(error_of(dev), dev, "pose", "devices[0].pose", "unknown key 'pose'");
+  const std::string dev = replaced(kValid, "    inserters: [points]",
+                                   "    inserters: [points]\n    position: [0, 0, 0]");
+  expect_at(error_of(dev), dev, "position", "devices[0].position", "unknown key 'position'");
 }
 
 TEST_F(YamlErrors, WrongTypeNamesTheKey) {

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <random>
 #include <sstream>
@@ -503,6 +504,42 @@ TEST(BenchRun, CellCycleTimesTheThreeSensorCellWithOneAndTwoThreads) {
   std::size_t cell_targets = 0;
   for (const TargetCheck& t : report.targets) cell_targets += t.what.rfind("cell-cycle", 0) == 0;
   EXPECT_EQ(cell_targets, 2U);
+}
+
+// The ICP race: ours and PCL's on the same starts, each with its errors against the camera's
+// true pose, and our accuracy targets; a build without PCL cannot race, and says so.
+TEST(BenchRun, IcpRacesPclFromTheSameStartsAndChecksOurAccuracy) {
+  BenchOptions o;
+  o.workloads = {"icp"};
+  o.reps = 2;
+  if (!bench_has_pcl()) {
+    EXPECT_THROW(run_bench(o, nullptr), std::runtime_error);
+    return;
+  }
+  const BenchReport report = run_bench(o, nullptr);
+  ASSERT_EQ(report.workloads.size(), 1U);
+  const WorkloadResult& w = report.workloads[0];
+  EXPECT_EQ(w.workload, "icp");
+  EXPECT_EQ(w.cycle_us.samples, 2U);
+  ASSERT_EQ(w.peers.size(), 2U);
+  EXPECT_EQ(w.peers[0].key, "pcl_icp_with_normals");
+  for (const PeerResult& p : w.peers) EXPECT_EQ(p.us.samples, 2U);
+  std::map<std::string, double> n(w.numbers.begin(), w.numbers.end());
+  for (const std::string who : {"ours", "pcl", "pcl_two_stage"}) {
+    ASSERT_TRUE(n.contains(who + "_translation_error_max_mm")) << who;
+    EXPECT_LE(n[who + "_translation_error_median_mm"], n[who + "_translation_error_max_mm"]);
+    EXPECT_LE(n[who + "_rotation_error_median_deg"], n[who + "_rotation_error_max_deg"]);
+  }
+  EXPECT_EQ(n["ours_converged"], 2.0);
+  EXPECT_LE(n["ours_translation_error_max_mm"], 10.0);
+  EXPECT_LE(n["ours_rotation_error_max_deg"], 0.5);
+  std::size_t icp_targets = 0;
+  for (const TargetCheck& t : report.targets) {
+    if (t.what.rfind("icp:", 0) != 0) continue;
+    ++icp_targets;
+    EXPECT_TRUE(t.met()) << t.what;
+  }
+  EXPECT_EQ(icp_targets, 2U);
 }
 
 }  // namespace

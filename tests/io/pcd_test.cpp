@@ -337,6 +337,21 @@ TEST(AsciiSyntax, OldHeadersWithoutCountViewpointPointsOrHeight) {
   EXPECT_EQ(as_vector(cloud.xyz().z), (std::vector<float>{3, 6}));
 }
 
+// Without a VIEWPOINT line the cloud's viewpoint is the identity, and the file says it had none.
+TEST(AsciiSyntax, ReadPcdFileTellsWhetherTheHeaderStatesAViewpoint) {
+  TempDir dir;
+  write_bytes(dir / "none.pcd", "FIELDS x\nSIZE 4\nTYPE F\nWIDTH 1\nDATA ascii\n1\n");
+  write_bytes(dir / "some.pcd",
+              "FIELDS x\nSIZE 4\nTYPE F\nWIDTH 1\nVIEWPOINT 1 2 3 1 0 0 0\nDATA ascii\n1\n");
+  const PcdFile none = read_pcd_file(dir / "none.pcd");
+  EXPECT_FALSE(none.viewpoint_stated);
+  EXPECT_EQ(none.cloud.viewpoint(), PcdCloud::kIdentityViewpoint);
+  const PcdFile some = read_pcd_file(dir / "some.pcd");
+  EXPECT_TRUE(some.viewpoint_stated);
+  EXPECT_EQ(some.cloud.viewpoint(), (PcdCloud::Viewpoint{1, 2, 3, 1, 0, 0, 0}));
+  EXPECT_EQ(some.cloud, read_pcd(dir / "some.pcd"));
+}
+
 TEST(AsciiSyntax, PaddingFieldsAreReadAndPlaceholdersBecomeZero) {
   TempDir dir;
   write_bytes(dir / "pad.pcd",

@@ -9,7 +9,8 @@ sc_add_test(sc_safety_test
     static_world_test.cpp
     deviation_test.cpp
     view_mask_test.cpp
-  LIBS sc_safety)
+    icp_test.cpp
+  LIBS sc_safety sc_sim)
 # It replaces malloc to count allocations, which a sanitizer's allocator forbids.
 if(NOT SC_SANITIZE)
   sc_add_test(sc_safety_no_allocation_test SOURCES no_allocation_test.cpp

@@ -78,9 +78,8 @@ TEST(Deviation, TheRoiIsWhatTheWorldDoesNotExplainAndTheRobotIsNot) {
   }
   const StaticWorld world(grid, wall, 0.05);
   RobotBody robot;
-  robot.count = 1;
-  robot.links[0] = {{-0.595f, -0.595f, 0.2f}, {-0.595f, -0.595f, 0.8f}, 0.03f};
-  robot.margin_m = 0.05f;
+  robot.clear(0.05f);
+  robot.add({-0.595f, -0.595f, 0.2f}, {-0.595f, -0.595f, 0.8f}, 0.03f);
 
   DeviationRig rig(grid, Deviation{.world = &world, .robot = &robot});
 

@@ -98,5 +98,43 @@ TEST_F(ViewMaskFloor, AnImageOfAnotherSizeOrNoWorldIsDefined) {
   EXPECT_FALSE(blind_to_world.masked(image(0.4f), k_.width, k_.height));
 }
 
+// What the camera shows of one world point, against the scene's geometry: a point 0.5 m above
+// the floor, on the axis, is seen over a clear floor; hidden behind a box top at 1 m (whose
+// position the view reports); in the world's view either way; a dropped pixel does not hide
+// it; a point below the floor is out of the world's view; one beside the image is not in it.
+TEST_F(ViewMaskFloor, APointIsSeenHiddenOrOutOfView) {
+  const ViewMask mask(k_, T_world_camera_, grid_, floor_);
+  const Eigen::Vector3d above(0.0, 0.0, floor_z_ + 0.5);  // 1.5 m from the camera
+  std::vector<float> img = image(2.0f);
+  ViewMask::PointView v = mask.view_of(above, img, k_.width, k_.height, 0.05);
+  EXPECT_TRUE(v.in_image);
+  EXPECT_TRUE(v.seen_now);
+  EXPECT_TRUE(v.seen_in_world);
+  EXPECT_FALSE(v.hidden_by_valid);
+
+  img[23 * k_.width + 31] = std::numeric_limits<float>::quiet_NaN();  // the point's own pixel
+  EXPECT_TRUE(mask.view_of(above, img, k_.width, k_.height, 0.05).seen_now);
+
+  cover(img, 0.25, 1.0f);  // a box top 1 m below the camera over the middle of the view
+  v = mask.view_of(above, img, k_.width, k_.height, 0.05);
+  EXPECT_TRUE(v.in_image);
+  EXPECT_FALSE(v.seen_now);
+  EXPECT_TRUE(v.seen_in_world);
+  ASSERT_TRUE(v.hidden_by_valid);
+  EXPECT_NEAR(v.hidden_by_world_m.z(), floor_z_ + 1.0, 1e-6);
+  EXPECT_LT(v.hidden_by_world_m.head<2>().norm(), 4.0 * 2.0 / 40.0 * 1.0 + 1e-6);  // a sample away
+  // Within the slack of the box top: seen.
+  EXPECT_TRUE(mask.view_of({0.0, 0.0, floor_z_ + 1.03}, img, k_.width, k_.height, 0.05).seen_now);
+
+  std::vector<float> none(k_.pixel_count(), std::numeric_limits<float>::quiet_NaN());
+  v = mask.view_of(above, none, k_.width, k_.height, 0.05);
+  EXPECT_FALSE(v.seen_now);
+  EXPECT_FALSE(v.hidden_by_valid) << "no depth says nothing of what is in front";
+
+  v = mask.view_of({0.0, 0.0, floor_z_ - 0.5}, img, k_.width, k_.height, 0.05);
+  EXPECT_FALSE(v.seen_in_world) << "below the floor";
+  EXPECT_FALSE(mask.view_of({3.0, 0.0, floor_z_ + 0.5}, img, k_.width, k_.height, 0.05).in_image);
+}
+
 }  // namespace
 }  // namespace sc::safety

@@ -15,11 +15,13 @@ add_library(sc_app
   cell_devices.cpp
   config_error.cpp
   cycle_report.cpp
+  frame_stamps.cpp
   model_snapshot.cpp
   recorder.cpp
   registry.cpp
   runner.cpp
   scan.cpp
+  scan_icp.cpp
   safety_config.cpp
   sources.cpp
   validate.cpp

@@ -1,5 +1,6 @@
 #include "sensorclouds/app/application.hpp"
 
+#include "sensorclouds/app/frame_stamps.hpp"
 #include "sensorclouds/app/safety_config.hpp"
 #include "sensorclouds/io/world_file.hpp"
 
@@ -246,9 +247,100 @@ struct Application::Loader {
     }
   }
 
+  // `{pcd: [a.pcd, b.pcd], rate: 10, loop: true}`, or a recording: `{pcd: {files: PATTERN,
+  // stamps: CSV}}` (or `rate:` instead of stamps; played once unless `loop: true`).
+  std::unique_ptr<CloudFilesSource> cloud_files(const std::string& kind, const YamlValue& what,
+                                                const YamlMap& source) const {
+    const auto format =
+        kind == "pcd" ? CloudFilesSource::Format::pcd : CloudFilesSource::Format::ply;
+    const auto expand = [&](const YamlValue& v) {
+      std::vector<std::filesystem::path> files;
+      for (const std::string& f : v.as_strings()) {
+        try {
+          for (std::filesystem::path& p : match_files(input_path(f))) files.push_back(std::move(p));
+        } catch (const std::invalid_argument& e) {
+          v.fail(e.what());
+        }
+      }
+      if (files.empty()) v.fail("expected at least one file");
+      return files;
+    };
+    const auto rate_in = [](const YamlMap& m) {
+      const double rate = m.number("rate", 10.0);
+      if (!(rate > 0.0)) m.at("rate").fail("the rate must be positive");
+      return rate;
+    };
+    if (!what.is_map()) {
+      return std::make_unique<CloudFilesSource>(format, expand(what), rate_in(source),
+                                                source.flag("loop", true));
+    }
+    const YamlMap rec(what, {"files", "stamps", "rate", "loop"});
+    for (const char* k : {"rate", "loop"}) {
+      if (rec.has(k) && source.has(k))
+        rec.at(k).fail(fmt::format("{} is given twice, here and beside {}:", k, kind));
+    }
+    const YamlMap& rate_map = source.has("rate") ? source : rec;
+    const YamlMap& loop_map = source.has("loop") ? source : rec;
+    std::vector<std::filesystem::path> files = expand(rec.at("files"));
+    const std::optional<YamlValue> stamps = rec.find("stamps");
+    if (!stamps) {
+      return std::make_unique<CloudFilesSource>(format, std::move(files), rate_in(rate_map),
+                                                loop_map.flag("loop", false));
+    }
+    if (rate_map.has("rate")) rate_map.at("rate").fail("give stamps or a rate, not both");
+    if (loop_map.flag("loop", false))
+      loop_map.at("loop").fail("a stamped recording plays once (its stamps do not repeat)");
+    StampedFiles stamped;
+    try {
+      stamped = read_stamps_csv(input_path(stamps->as_string()), files);
+    } catch (const io::FileError& e) {
+      stamps->fail(e.what());
+    }
+    return std::make_unique<CloudFilesSource>(format, std::move(stamped.files),
+                                              std::move(stamped.stamps_s));
+  }
+
+  // `mount: viewpoint`: each frame's pose is its PCD file's VIEWPOINT; one fixed pose where
+  // every file states the same. A replayed recording keeps the pose it recorded.
+  void mount_by_viewpoint(const YamlValue& v, AppDevice& d) const {
+    if (v.as_string() != "viewpoint") {
+      v.fail(fmt::format("expected viewpoint, or a map of position, rpy_deg, quaternion, link; "
+                         "got {}",
+                         v.shown()));
+    }
+    Device& dev = *d.device;
+    if (dynamic_cast<const ReplaySource*>(d.source.get()) != nullptr) {
+      d.mount = fmt::format("its files' VIEWPOINT as recorded, fixed at {}",
+                            fmt_vec(dev.T_world_sensor().translation()));
+      return;
+    }
+    const auto* files = dynamic_cast<const CloudFilesSource*>(d.source.get());
+    if (files == nullptr) {
+      v.fail("mount: viewpoint takes each frame's pose from its PCD file's VIEWPOINT, and this "
+             "device's frames come from no PCD files");
+    }
+    std::vector<Eigen::Isometry3d> poses;
+    try {
+      poses = files->viewpoints();
+    } catch (const io::FileError& e) {
+      v.fail(fmt::format("{} (mount: viewpoint needs one in every file)", e.what()));
+    }
+    bool fixed = true;
+    for (const Eigen::Isometry3d& T : poses) fixed = fixed && T.matrix() == poses.front().matrix();
+    dev.set_pose(poses.front());
+    if (fixed) {
+      d.mount = fmt::format("at its files' VIEWPOINT, fixed at {}",
+                            fmt_vec(poses.front().translation()));
+    } else {
+      dev.set_pose_source(files->viewpoint_poses());
+      d.mount = fmt::format("at each file's VIEWPOINT ({} files, first at {})", poses.size(),
+                            fmt_vec(poses.front().translation()));
+    }
+  }
+
   void device(const YamlValue& entry) {
     const YamlMap m(entry, {"name", "kind", "fields", "source", "mount", "intrinsics", "laser",
-                            "weight", "inserters"});
+                            "weight", "inserters", "pose", "icp"});
     const YamlValue source_value = m.at("source");
     const YamlMap source(source_value,
                          {"sim", "replay", "pcd", "ply", "depth_sequence", "rate", "loop"});
@@ -317,12 +409,7 @@ struct Application::Loader {
       if (name.empty()) m.at("name").fail("missing key 'name'");
       try {
         if (kind == "pcd" || kind == "ply") {
-          std::vector<std::filesystem::path> files;
-          for (const std::string& f : what.as_strings()) files.push_back(input_path(f));
-          if (files.empty()) what.fail("expected at least one file");
-          auto s = std::make_unique<CloudFilesSource>(
-              kind == "pcd" ? CloudFilesSource::Format::pcd : CloudFilesSource::Format::ply,
-              std::move(files), rate, loop);
+          auto s = cloud_files(kind, what, source);
           geometry = s->geometry();
           d.source = std::move(s);
         } else {
@@ -368,7 +455,9 @@ struct Application::Loader {
     Device& dev = *d.device;
 
     d.mount = fmt::format("fixed at {}", fmt_vec(dev.T_world_sensor().translation()));
-    if (const auto mv = m.find("mount")) {
+    if (const auto mv = m.find("mount"); mv && mv->is_scalar()) {
+      mount_by_viewpoint(*mv, d);
+    } else if (mv) {
       const YamlMap mount(*mv, {"position", "rpy_deg", "quaternion", "link"});
       const Eigen::Isometry3d offset = parse_offset(mount);
       if (const auto link = mount.find("link")) {
@@ -405,6 +494,8 @@ struct Application::Loader {
         d.mount = fmt::format("fixed at {}", fmt_vec(offset.translation()));
       }
     }
+    d.icp = parse_pose(m, dev);
+    if (d.icp) d.mount += ", registered by ICP in the scan (the mount is the first guess)";
     if (const auto w = m.find("weight")) {
       const float weight = w->as_float();
       if (!(weight > 0.0f)) w->fail("the weight must be positive");
@@ -418,17 +509,57 @@ struct Application::Loader {
     app.devices_.push_back(std::move(d));
   }
 
-  // The robot and the safety monitor: its Deviation processors join the pipeline before it is
-  // built, and it finds their fields after.
-  void safety(const YamlMap& root) {
-    const auto section = root.find("safety");
-    if (!section) {
-      if (const auto r = root.find("robot")) r->fail("a robot is watched by a safety: section");
-      return;
+  // `pose: icp` and its options: the scan registers the device's frames; only a fixed device
+  // whose frames hold points (as points, a depth image or a laser scan) can be.
+  static std::optional<IcpRegistration> parse_pose(const YamlMap& m, const Device& dev) {
+    const auto pose = m.find("pose");
+    const auto options = m.find("icp");
+    if (!pose) {
+      if (options) options->fail("ICP options belong to a device with pose: icp");
+      return std::nullopt;
     }
-    const auto path = [this](const std::string& p) { return input_path(p); };
-    const RobotConfig rc = root.find("robot") ? parse_robot(*root.find("robot"), path) : RobotConfig{};
-    const SafetyConfig sc = parse_safety(*section, path);
+    if (const std::string p = pose->as_string(); p != "icp")
+      pose->fail(
+          fmt::format("expected icp, got '{}' (leave pose out to take the mount as it is)", p));
+    if (dev.moving())
+      pose->fail("a device on the arm takes its pose from the chain; ICP registers fixed devices");
+    const bool points = dev.kind() == FrameKind::points ||
+                        (dev.kind() == FrameKind::depth_image && dev.intrinsics() &&
+                         dev.intrinsics()->valid()) ||
+                        (dev.kind() == FrameKind::laser_scan && dev.laser().has_value());
+    if (!points) {
+      pose->fail(fmt::format("ICP registers points: {} frames{} hold none", name_of(dev.kind()),
+                             dev.kind() == FrameKind::depth_image ? " without intrinsics" : ""));
+    }
+    IcpRegistration r;
+    if (!options) return r;
+    const YamlMap o(*options,
+                    {"fitness", "max_distance", "initial_distance", "iterations", "voxel"});
+    safety::IcpParams& p = r.params;
+    const auto positive = [&o](std::string_view key, double fallback) {
+      const double v = o.number(key, fallback);
+      if (!(v > 0.0)) o.at(key).fail("must be positive");
+      return v;
+    };
+    p.max_fitness_m2 = positive("fitness", p.max_fitness_m2);
+    p.max_correspondence_m = positive("max_distance", p.max_correspondence_m);
+    p.initial_correspondence_m = positive("initial_distance", std::max(p.initial_correspondence_m,
+                                                                       p.max_correspondence_m));
+    if (p.initial_correspondence_m < p.max_correspondence_m)
+      o.at("initial_distance").fail("must not be below max_distance");
+    p.max_iterations = static_cast<int>(o.integer("iterations", p.max_iterations, 1, 10000));
+    r.voxel_m = positive("voxel", r.voxel_m);
+    return r;
+  }
+
+  // The robot the monitor watches: the simulated cell's arm and controller, or none.
+  safety::MonitorRobot monitor_robot(const RobotConfig& rc) {
+    safety::MonitorRobot mr;
+    if (rc.connection == "none") {
+      if (rc.urdf_value)
+        rc.urdf_value->fail("connection: none has no robot for a URDF to describe");
+      return mr;
+    }
     const sim::RobotCell& rcell = cell().cell();  // the only robot connection so far
     const robot::RobotModel* model = &rcell.arm().model();
     if (!rc.urdf.empty()) {
@@ -445,7 +576,6 @@ struct Application::Loader {
       }
       model = app.robot_model_.get();
     }
-    safety::MonitorRobot mr;
     mr.model = model;
     mr.connection = &rcell.controller();
     if (options.scenario && options.scenario->nan_joints_from_s) {
@@ -458,6 +588,21 @@ struct Application::Loader {
     mr.tool_length_m = rc.tool_length_m;
     mr.margin_m = rc.margin_m;
     mr.max_speed_mps = rc.max_speed_mps;
+    return mr;
+  }
+
+  // The robot and the safety monitor: its Deviation processors join the pipeline before it is
+  // built, and it finds their fields after.
+  void safety(const YamlMap& root) {
+    const auto section = root.find("safety");
+    if (!section) {
+      if (const auto r = root.find("robot")) r->fail("a robot is watched by a safety: section");
+      return;
+    }
+    const auto path = [this](const std::string& p) { return input_path(p); };
+    const RobotConfig rc = root.find("robot") ? parse_robot(*root.find("robot"), path) : RobotConfig{};
+    const SafetyConfig sc = parse_safety(*section, path);
+    const safety::MonitorRobot mr = monitor_robot(rc);
 
     std::vector<safety::MonitorSensor> sensors;
     for (const SafetySensorConfig& s : sc.sensors) {
@@ -491,6 +636,20 @@ struct Application::Loader {
       }
       sensors.push_back(std::move(ms));
       app.monitor_devices_.push_back(*index);
+    }
+    // A detection capability becomes a point count from a camera's intrinsics or a laser's
+    // increment; a sensor with neither counts against the region's density, which the region
+    // must then state (never a threshold the file does not show).
+    for (std::size_t r = 0; r < sc.regions.size(); ++r) {
+      if (!sc.regions[r].detect_m || sc.density_given[r]) continue;
+      for (const safety::MonitorSensor& ms : sensors) {
+        if (ms.camera || ms.laser_increment_rad) continue;
+        sc.region_values[r].fail(fmt::format(
+            "region '{}' gives detect: {:g}, but safety sensor '{}' has no intrinsics or laser "
+            "geometry to count that object's points from; give the region a density ({{points: "
+            "N, cluster: 0.1}}), which such a sensor must reach, or the device its intrinsics",
+            sc.regions[r].name, *sc.regions[r].detect_m, ms.device));
+      }
     }
     app.monitor_frames_.resize(sensors.size());
 
@@ -613,6 +772,15 @@ std::unique_ptr<Application> Application::load_text(std::string text, std::strin
                 options.registry != nullptr ? *options.registry : ModuleRegistry::builtin());
   loader.load(YamlValue::parse(app->text_, app->file_));
   return app;
+}
+
+std::optional<double> Application::next_frame_time() const {
+  std::optional<double> t;
+  for (const AppDevice& d : devices_) {
+    const std::optional<double> n = d.source->next_time();
+    if (n && (!t || *n < *t)) t = n;
+  }
+  return t;
 }
 
 std::string Application::describe() const {

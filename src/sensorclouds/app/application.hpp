@@ -13,6 +13,14 @@
 //       mount: {position: [0, 0, 1], rpy_deg: [0, 0, 90]}   # or quaternion: [w, x, y, z];
 //                                      # or {link: tool, position: ..., rpy_deg: ...}
 //       inserters: [rgbd]              # or [{module: rgbd, min_depth: 0.3}]
+//       pose: icp                      # scan: registered against the world built so far, from
+//       icp: {fitness: 1e-3, max_distance: 0.05}   # the mount; merged only when it holds
+//     - name: cam0                     # a recording: PCD files in time order, each frame at
+//       source: {pcd: {files: "rec/cam0/*.pcd", stamps: rec/cam0/stamps.csv}}  # its CSV stamp
+//                                      # (or rate: 30 instead of stamps; played once unless
+//                                      # loop: true); see frame_stamps.hpp for the CSV
+//       mount: viewpoint               # each frame's pose: its file's VIEWPOINT
+//       inserters: [{module: points, points: points_cam0}]
 //   aggregators: [{module: mean, fields: [x, y, z]}]
 //   processors: [{module: thermal_filter, lo: 36.1, hi: 37.2}]
 //   outputs:
@@ -36,6 +44,7 @@
 #include "sensorclouds/app/registry.hpp"
 #include "sensorclouds/app/sources.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
+#include "sensorclouds/safety/icp.hpp"
 #include "sensorclouds/safety/monitor.hpp"
 #include "sensorclouds/sim/arm.hpp"
 #include "sensorclouds/sim/cell.hpp"
@@ -54,12 +63,22 @@ struct LoadOptions {
   std::shared_ptr<const CellScenario> scenario;
 };
 
+/// `pose: icp`: how the scan registers a device's frames (icp: {fitness, max_distance,
+/// initial_distance, iterations, voxel}).
+struct IcpRegistration {
+  safety::IcpParams params;    // fitness: max_fitness_m2; max_distance: max_correspondence_m
+  double voxel_m = 0.05;  // each frame thinned to one point per voxel first
+};
+
 /// A device of the application and where its frames come from.
 struct AppDevice {
   Device* device = nullptr;  // owned by the application or its simulated cell
   std::unique_ptr<Source> source;
   std::string mount;  // how it is mounted, for describe()
   bool simulated = false;
+  /// `pose: icp`: the mount is only the first guess; the scan registers each frame against the
+  /// world built so far and merges only those that register (a fixed device only).
+  std::optional<IcpRegistration> icp;
 };
 
 /// A periodic export of the model (or of an export processor's buffer) to PCD or PLY.
@@ -103,6 +122,9 @@ class Application {
   const Outputs& outputs() const { return outputs_; }
   /// Cycles per second the file asks for (options.rate, default 30).
   double rate_hz() const { return rate_hz_; }
+  /// The earliest time a device's source has a frame due, nullopt once none has frames left.
+  /// Before a run, where its data starts: 0 for the simulated cell, a recording's first stamp.
+  std::optional<double> next_frame_time() const;
   /// The simulated cell, when a device uses it.
   CellDevices* cell_devices() { return cell_devices_.get(); }
   const sim::RobotCell* robot_cell() const { return robot_cell_.get(); }

@@ -131,12 +131,12 @@ namespace {
 
 // Something 0.4 m in front of the lens over a centred rectangle of 80 % of the image (of the
 // scan's beams): the view a hand or a sheet of cardboard leaves.
-void cover(OwnedFrame& f) {
+void cover(OwnedFrame& f, double area) {
   constexpr float kNear = 0.4f;
-  const double side = std::sqrt(0.8);
+  const double side = std::sqrt(area);
   if (float* range = f.column<float>("range")) {
     const auto n = static_cast<std::size_t>(f.count());
-    const auto skip = static_cast<std::size_t>(0.1 * static_cast<double>(n));
+    const auto skip = static_cast<std::size_t>(0.5 * (1.0 - area) * static_cast<double>(n));
     for (std::size_t i = skip; i < n - skip; ++i) range[i] = kNear;
     return;
   }
@@ -200,7 +200,7 @@ bool CellDevices::render_faulty(Device& device, Sensor& s, double t) {
       break;
     case Kind::mask:
       render_at(device, s, t);
-      cover(f);
+      cover(f, s.fault->area);
       return true;
   }
   render_at(device, s, t);

@@ -24,11 +24,12 @@ struct SensorFault {
     repeat,   // that frame arrives twice (in place of the next), then frames go on
     reorder,  // that frame is held back and arrives after the next one
     delay,    // every frame from then on arrives three periods late
-    mask,     // from then on something covers 80 % of the view, 0.4 m in front of the lens
+    mask,     // from then on something covers `area` of the view, 0.4 m in front of the lens
   };
   std::string device;  // rgbd, laser or thermal
   Kind kind = Kind::drop;
   double from_s = 0.0;
+  double area = 0.8;  // mask: the centred fraction of the image (of a laser's beams) covered
 };
 std::string_view name_of(SensorFault::Kind k);
 

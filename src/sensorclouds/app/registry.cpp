@@ -75,8 +75,14 @@ std::string export_name(const ModuleEntry& e, const ProcessorContext& c, std::st
 ModuleRegistry make_builtin() {
   ModuleRegistry r;
   // --- inserters ---------------------------------------------------------------------------
-  r.add_inserter("points", {},
-                 [](const ModuleEntry&, Device& d) { d.register_inserter<PointsInserter>(); });
+  r.add_inserter("points", {"points"}, [](const ModuleEntry& e, Device& d) {
+    // With `points: FIELD`, a 1 per point there too (a Count of this device's points).
+    if (e.params.has("points")) {
+      d.register_inserter(CountedPointsInserter{.points_field = e.params.text("points", "")});
+    } else {
+      d.register_inserter<PointsInserter>();
+    }
+  });
   r.add_inserter("hits", {"occupancy"}, [](const ModuleEntry& e, Device& d) {
     d.register_inserter(HitsInserter{.occupancy_field = e.params.text("occupancy", "occupancy")});
   });

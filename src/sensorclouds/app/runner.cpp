@@ -147,6 +147,10 @@ constexpr double kCyclePhaseS = 0.002;
 
 RunSummary run(Application& app, const RunOptions& options) {
   const double rate = options.rate_hz > 0.0 ? options.rate_hz : app.rate_hz();
+  const bool stepped = options.stepped || options.frame_steps;
+  // Where the data starts (a recording's first stamp; 0 for the simulated cell): the first
+  // cycle's time, and in real time the wall clock's start.
+  const double t0 = app.next_frame_time().value_or(0.0);
   CycleOutputs outputs(app, options.events, options.record_dir, options.state_events);
   CycleReport report(app);
   RunSummary summary;
@@ -157,7 +161,7 @@ RunSummary run(Application& app, const RunOptions& options) {
   std::vector<std::thread> producers;
   std::optional<SharedCore> shared_core;
   const auto start = SteadyClock::now();
-  if (!options.stepped) {
+  if (!stepped) {
     for (const AppDevice& d : app.devices()) {
       if (d.source->computes_frames() && !shared_core) shared_core.emplace(app.pipeline());
     }
@@ -167,12 +171,13 @@ RunSummary run(Application& app, const RunOptions& options) {
         try {
           for (;;) {
             const std::optional<double> due = source->next_time();
-            if (!due || !sleep_until(at(start, *due - source->lead_s()), halt, options.stop))
+            if (!due ||
+                !sleep_until(at(start, *due - t0 - source->lead_s()), halt, options.stop))
               return;
             source->prepare_next(*device);
-            if (!sleep_until(at(start, *due), halt, options.stop)) return;
+            if (!sleep_until(at(start, *due - t0), halt, options.stop)) return;
             source->publish_prepared(*device);
-            const double now = Seconds(SteadyClock::now() - start).count();
+            const double now = t0 + Seconds(SteadyClock::now() - start).count();
             if (now > *due + 0.5) source->skip_to(now);  // far behind: drop what is stale
           }
         } catch (...) {
@@ -195,20 +200,25 @@ RunSummary run(Application& app, const RunOptions& options) {
     for (std::uint64_t k = 0;; ++k) {
       if (stopped(options.stop) || halt) break;
       if (options.max_cycles > 0 && summary.cycles >= options.max_cycles) break;
-      double t = static_cast<double>(k) / rate;
-      if (options.duration_s > 0.0 && t >= options.duration_s) break;
-      if (options.stepped) {
+      double t = t0 + static_cast<double>(k) / rate;
+      if (options.frame_steps) {
+        const std::optional<double> next = app.next_frame_time();
+        if (!next) break;  // every source ran out
+        t = *next;
+      }
+      if (options.duration_s > 0.0 && t - t0 >= options.duration_s) break;
+      if (stepped) {
         for (AppDevice& d : app.devices()) d.source->publish_due(*d.device, t);
       } else {
         // A cycle starts a little after its time, so that the frames stamped then (published
         // at their timestamps) are there to take.
-        if (!sleep_until(at(start, t + kCyclePhaseS), halt, options.stop)) break;
+        if (!sleep_until(at(start, t - t0 + kCyclePhaseS), halt, options.stop)) break;
         const double now = Seconds(SteadyClock::now() - start).count() - kCyclePhaseS;
-        if (now - t >= 1.0 / rate) {
+        if (now - (t - t0) >= 1.0 / rate) {
           // A period or more late: count it, and skip the cycles that can no longer run.
           ++summary.late_cycles;
           k = static_cast<std::uint64_t>(std::floor(now * rate));
-          t = static_cast<double>(k) / rate;
+          t = t0 + static_cast<double>(k) / rate;
         }
       }
       monitor_before(app, t);

@@ -3,9 +3,12 @@
 //
 // Real time: one producer thread per device publishes each frame when it is due (never
 // blocking: the device's latest-value buffer takes it), and the calling thread executes a cycle
-// every 1 / rate seconds. Stepped: no threads; cycle k runs at sim time k / rate after every
-// source published what is due by then, so a run is a pure function of the application
-// (for tests, and as fast as the machine allows).
+// every 1 / rate seconds. Stepped: no threads; cycle k runs at data time t0 + k / rate after
+// every source published what is due by then, so a run is a pure function of the application
+// (for tests, and as fast as the machine allows). Frame steps: stepped, one cycle at each time
+// a frame is due, so every frame of every device is taken, in timestamp order (a recording as
+// fast as the machine allows). t0 is where the data starts: 0 for the simulated cell, a
+// recording's first stamp; a real-time run maps it to its start on the wall clock.
 //
 // Replay: a recording's cycles again, each with exactly the frames it took, so the model comes
 // out the same bit for bit; at the recorded pace or as fast as possible.
@@ -26,9 +29,12 @@ namespace sc::app {
 
 struct RunOptions {
   double rate_hz = 0.0;          // cycles per second; 0: the application's (options.rate)
-  double duration_s = 0.0;       // 0: until stopped (sim time when stepped, else wall time)
+  double duration_s = 0.0;       // 0: until stopped (data time when stepped, else wall time)
   std::uint64_t max_cycles = 0;  // 0: no limit
   bool stepped = false;
+  /// Stepped, a cycle at each frame's time (frames of several devices due at the same time
+  /// share one), without the rate; ends when every source ran out.
+  bool frame_steps = false;
   std::filesystem::path record_dir;         // non-empty: record into this folder
   std::filesystem::path events;             // non-empty: overrides outputs.events
   std::filesystem::path state_events;       // non-empty: the monitor's state changes, JSON lines

@@ -110,9 +110,9 @@ RobotConfig parse_robot(const YamlValue& value,
                           "max_speed"});
   RobotConfig c;
   c.connection = m.text("connection", c.connection);
-  if (c.connection != "sim") {
+  if (c.connection != "sim" && c.connection != "none") {
     m.at("connection").fail(fmt::format(
-        "unknown robot connection '{}' (the simulated cell's controller, sim, is the only one)",
+        "unknown robot connection '{}' (expected sim, the simulated cell's controller, or none)",
         c.connection));
   }
   if (const auto u = m.find("urdf")) {
@@ -129,7 +129,7 @@ RobotConfig parse_robot(const YamlValue& value,
 SafetyConfig parse_safety(const YamlValue& value,
                           const std::function<std::filesystem::path(const std::string&)>& input_path) {
   const YamlMap m(value, {"world", "tolerance", "hold", "slow_fraction", "deadline",
-                          "detection_margin", "sensors",
+                          "detection_margin", "unseen_is_occupied", "sensors",
                           "regions"});
   SafetyConfig c;
   if (const auto w = m.find("world")) c.world = input_path(w->as_string());
@@ -140,6 +140,7 @@ SafetyConfig parse_safety(const YamlValue& value,
     m.at("slow_fraction").fail("slow_fraction must lie in (0, 1)");
   c.params.deadline_s = non_negative(m, "deadline", c.params.deadline_s);
   c.params.detection_margin_m = non_negative(m, "detection_margin", c.params.detection_margin_m);
+  if (const auto u = m.find("unseen_is_occupied")) c.params.unseen_is_occupied = u->as_bool();
   const YamlValue sensors = m.at("sensors");
   for (const YamlValue& item : sensors.items()) {
     if (item.is_scalar()) {
@@ -157,6 +158,8 @@ SafetyConfig parse_safety(const YamlValue& value,
   const YamlValue regions = m.at("regions");
   for (const YamlValue& item : regions.items()) {
     c.regions.push_back(parse_region(item));
+    c.region_values.push_back(item);
+    c.density_given.push_back(item.is_map() && item.node()["density"].IsDefined());
     for (std::size_t i = 0; i + 1 < c.regions.size(); ++i) {
       if (c.regions[i].name == c.regions.back().name)
         item.fail(fmt::format("two regions are named '{}'", c.regions.back().name));

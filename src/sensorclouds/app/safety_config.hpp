@@ -2,7 +2,8 @@
 // section (the static world, the sensors it evaluates, the regions, the decision's parameters).
 //
 //   robot:                      # the simulated cell's arm and controller
-//     connection: sim           # the only connection so far
+//     connection: sim           # or none: no robot (a recording of a cell without one, or
+//                               # whose robot is not connected); regions stay in the world
 //     urdf: ur5.urdf            # optional: the chain the monitor uses (default: the cell's UR5)
 //     link_radius: 0.09         # capsules between consecutive link origins
 //     tool_length: 0.12
@@ -13,6 +14,9 @@
 //     hold: 0.5                 # clear this long before SLOW or RUN again
 //     slow_fraction: 0.3
 //     deadline: 0.1             # a cycle longer than this is a fault (0: none)
+//     detection_margin: 0.2     # regions are watched this much larger than they are
+//     unseen_is_occupied: false # true: protective cells no camera sees now, though the world
+//                               # left them in view, count as occupied (not the robot's shadow)
 //     sensors: [{device: rgbd, points: points_rgbd}, {device: laser, points: points_laser}]
 //     regions:
 //       - name: near_arm
@@ -62,6 +66,11 @@ struct SafetyConfig {
   safety::MonitorParams params;
   std::vector<SafetySensorConfig> sensors;
   std::vector<safety::RegionSpec> regions;
+  /// Per region, where the file states it and whether it states a density: a region that asks
+  /// for a detection capability (detect:) needs one for a sensor that capability cannot be
+  /// counted for (no intrinsics, no laser geometry: a point cloud device).
+  std::vector<YamlValue> region_values;
+  std::vector<bool> density_given;
 };
 
 /// Each throws ConfigError at the offending key. Paths are resolved by `input_path`.

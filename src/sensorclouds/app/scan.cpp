@@ -1,5 +1,6 @@
 #include "sensorclouds/app/scan.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <unordered_map>
@@ -19,6 +20,20 @@ VoxelIndex voxel_of(std::uint64_t key, int n) {
           static_cast<std::int32_t>(key / (N * N))};
 }
 
+// The world built so far, for ICP's target: the centre of each voxel marked in at least `need`
+// cycles. Centres, not the model's mean points: a voxel's mean mixes in the points of the very
+// frames being registered, and pulls the target towards their error; the centres' rounding
+// averages out over the many voxels of each plane.
+std::vector<Eigen::Vector3f> world_so_far(
+    const std::unordered_map<std::uint64_t, std::uint32_t>& seen, double need, const Grid& grid) {
+  std::vector<Eigen::Vector3f> out;
+  for (const auto& [key, cycles] : seen) {
+    if (static_cast<double>(cycles) >= need)
+      out.push_back(grid.center_of(voxel_of(key, grid.n())).cast<float>());
+  }
+  return out;
+}
+
 }  // namespace
 
 ScanResult scan(Application& app, const ScanOptions& options) {
@@ -29,17 +44,34 @@ ScanResult scan(Application& app, const ScanOptions& options) {
   if (!(options.until_s > 0.0)) throw std::invalid_argument("scan: --until must be positive");
   Pipeline& pipeline = app.pipeline();
   const int n = pipeline.grid().n();
-  std::vector<std::size_t> roi;
-  for (const safety::MonitorSensor& s : monitor->sensors())
-    roi.push_back(pipeline.field(s.roi_field)->column);
+  std::vector<std::size_t> roi, mounted_roi;
+  for (std::size_t s = 0; s < monitor->sensors().size(); ++s) {
+    roi.push_back(pipeline.field(monitor->sensors()[s].roi_field)->column);
+    if (!app.devices()[app.monitor_devices()[s]].icp) mounted_roi.push_back(roi.back());
+  }
+  // ICP registers against the mount-posed sensors' world, never against its own frames (which
+  // would carry one frame's error into the next); where every sensor is registered, against
+  // all the frames merged so far.
+  if (mounted_roi.empty()) mounted_roi = roi;
 
   const double rate = app.rate_hz();
+  const double t0 = app.next_frame_time().value_or(0.0);  // where the data starts
   const auto total = static_cast<std::uint64_t>(std::floor(options.until_s * rate + 1e-9)) + 1;
   std::unordered_map<std::uint64_t, std::uint32_t> hits;
   ScanResult result;
+  ScanIcp icp(app);
+  std::unordered_map<std::uint64_t, std::uint32_t> mounted;  // hits by those sensors, for ICP
   for (std::uint64_t k = 0; k < total; ++k) {
-    const double t = static_cast<double>(k) / rate;
+    const double t = t0 + static_cast<double>(k) / rate;
+    if (!app.next_frame_time()) break;  // a recording shorter than until_s: its frames only
     for (AppDevice& d : app.devices()) d.source->publish_due(*d.device, t);
+    if (!icp.empty()) {
+      const double need = std::max(1.0, options.min_fraction * static_cast<double>(k));
+      std::size_t voxels = 0;
+      for (const auto& [key, cycles] : mounted) voxels += static_cast<double>(cycles) >= need ? 1 : 0;
+      if (icp.wants_world(voxels)) icp.set_world(world_so_far(mounted, need, pipeline.grid()));
+      icp.register_frames();
+    }
     monitor->before_cycle(t);  // the robot's body; no decision, no command: the arm runs on
     pipeline.execute();
     const BlockStore& store = pipeline.store();
@@ -47,7 +79,14 @@ ScanResult scan(Application& app, const ScanOptions& options) {
     for (std::size_t id = 0; id < slots.size(); ++id) {
       bool marked = false;
       for (const std::size_t c : roi) marked = marked || store.frame_values<std::uint8_t>(c)[id] != 0;
-      if (marked) ++hits[key_of(store.voxel_of_slot(slots[id]), n)];
+      if (!marked) continue;
+      const std::uint64_t key = key_of(store.voxel_of_slot(slots[id]), n);
+      ++hits[key];
+      if (icp.empty()) continue;
+      bool by_mount = false;
+      for (const std::size_t c : mounted_roi)
+        by_mount = by_mount || store.frame_values<std::uint8_t>(c)[id] != 0;
+      if (by_mount) ++mounted[key];
     }
     ++result.cycles;
     if (options.on_progress) options.on_progress(k + 1, total);
@@ -104,6 +143,7 @@ ScanResult scan(Application& app, const ScanOptions& options) {
   result.world.resolution_m = g.resolution_m();
   result.world.min_corner_m = g.min_corner_m();
   result.world.frames = result.cycles;
+  result.registrations = icp.results();
   return result;
 }
 

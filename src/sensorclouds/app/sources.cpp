@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <span>
 #include <stdexcept>
 
 #include "sensorclouds/io/depth_images.hpp"
@@ -83,12 +84,12 @@ void Source::publish_due(Device& device, double t) {
 
 namespace {
 
-// Stamps frame `next` of a source at `rate_hz` (time next / rate), publishes it, advances.
+// Stamps frame `next` of a source, publishes it, advances.
 void publish_frame(Device& device, OwnedFrame& f, std::uint32_t width, std::uint32_t height,
-                   std::uint64_t& next, double rate_hz) {
+                   std::uint64_t& next, double stamp_s) {
   f.width = width;
   f.height = height;
-  f.stamp_s = static_cast<double>(next) / rate_hz;
+  f.stamp_s = stamp_s;
   f.sequence = next;
   device.publish();
   ++next;
@@ -145,72 +146,189 @@ void SimSource::skip_to(double t) {
 CloudFilesSource::CloudFilesSource(Format format, std::vector<std::filesystem::path> files,
                                    double rate_hz, bool loop)
     : format_(format), files_(std::move(files)), rate_hz_(rate_hz), loop_(loop) {
+  if (!(rate_hz_ > 0.0)) throw std::invalid_argument("a cloud sequence needs a positive rate");
+  read_all();
+}
+
+CloudFilesSource::CloudFilesSource(Format format, std::vector<std::filesystem::path> files,
+                                   std::vector<double> stamps_s)
+    : format_(format), files_(std::move(files)), stamps_s_(std::move(stamps_s)) {
+  if (stamps_s_.size() != files_.size())
+    throw std::invalid_argument("a stamped cloud sequence needs one stamp per file");
+  for (std::size_t i = 0; i < stamps_s_.size(); ++i) {
+    if (!std::isfinite(stamps_s_[i]) || (i > 0 && !(stamps_s_[i] > stamps_s_[i - 1])))
+      throw std::invalid_argument("a cloud sequence's stamps must be finite and increase strictly");
+  }
+  read_all();
+}
+
+void CloudFilesSource::read_all() {
   if (files_.empty()) throw std::invalid_argument("a cloud sequence needs at least one file");
+  std::size_t kept = 0;
   for (std::size_t i = 0; i < files_.size(); ++i) {
-    const std::filesystem::path& path = files_[i];
-    std::vector<FieldDecl> fields;
-    Cloud cloud;
-    if (format_ == Format::pcd) {
-      const io::PcdCloud pcd = io::read_pcd(path);
-      cloud.width = static_cast<std::uint32_t>(pcd.width());
-      cloud.height = static_cast<std::uint32_t>(pcd.height());
-      for (const io::PcdField& f : pcd.fields()) {
-        const auto t = pcd_field_type(f);
-        if (!t || f.name == "_") continue;
-        fields.push_back({f.name, *t});
-        cloud.columns.push_back(f.data);
-      }
+    Cloud cloud = read_cloud(i);
+    std::size_t bytes = 0;
+    for (const auto& c : cloud.columns) bytes += c.size();
+    if (kept + bytes > kKeptBytes && i > 0) {
+      cloud.columns.clear();  // read again when published
     } else {
-      const io::PlyCloud ply = io::read_ply(path);
-      cloud.width = static_cast<std::uint32_t>(ply.size());
-      cloud.height = 1;
-      for (const io::PlyColumn& c : ply.columns()) {
-        const auto t = ply_field_type(c.type);
-        if (!t) continue;
-        fields.push_back({c.name, *t});
-        cloud.columns.push_back(c.data);
-      }
-    }
-    if (i == 0) {
-      geometry_.fields = fields;
-    } else {
-      bool same = fields.size() == geometry_.fields.size();
-      for (std::size_t k = 0; same && k < fields.size(); ++k)
-        same = fields[k].name == geometry_.fields[k].name &&
-               fields[k].type == geometry_.fields[k].type;
-      if (!same) {
-        throw io::FileError(
-            path, fmt::format("fields ({}) differ from those of {} ({})", fields_text(fields),
-                              files_.front().string(), fields_text(geometry_.fields)));
-      }
+      kept += bytes;
     }
     clouds_.push_back(std::move(cloud));
   }
   geometry_.kind = FrameKind::points;
 }
 
+CloudFilesSource::Cloud CloudFilesSource::read_cloud(std::size_t i) {
+  const std::filesystem::path& path = files_[i];
+  std::vector<FieldDecl> fields;
+  Cloud cloud;
+  if (format_ == Format::pcd) {
+    const io::PcdFile file = io::read_pcd_file(path);
+    const io::PcdCloud& pcd = file.cloud;
+    cloud.width = static_cast<std::uint32_t>(pcd.width());
+    cloud.height = static_cast<std::uint32_t>(pcd.height());
+    for (const io::PcdField& f : pcd.fields()) {
+      const auto t = pcd_field_type(f);
+      if (!t || f.name == "_") continue;
+      fields.push_back({f.name, *t});
+      cloud.columns.push_back(f.data);
+    }
+    if (file.viewpoint_stated) {
+      const io::PcdCloud::Viewpoint& v = pcd.viewpoint();
+      const Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
+      if (!(q.norm() > 1e-9))
+        throw io::FileError(path, "the VIEWPOINT's orientation quaternion is zero");
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.linear() = q.normalized().toRotationMatrix();
+      T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+      cloud.viewpoint = T;
+    }
+  } else {
+    const io::PlyCloud ply = io::read_ply(path);
+    cloud.width = static_cast<std::uint32_t>(ply.size());
+    cloud.height = 1;
+    for (const io::PlyColumn& c : ply.columns()) {
+      const auto t = ply_field_type(c.type);
+      if (!t) continue;
+      fields.push_back({c.name, *t});
+      cloud.columns.push_back(c.data);
+    }
+  }
+  if (clouds_.empty()) {  // the first file sets the fields
+    geometry_.fields = fields;
+  } else {
+    bool same = fields.size() == geometry_.fields.size();
+    for (std::size_t k = 0; same && k < fields.size(); ++k)
+      same = fields[k].name == geometry_.fields[k].name &&
+             fields[k].type == geometry_.fields[k].type;
+    if (!same) {
+      throw io::FileError(
+          path, fmt::format("fields ({}) differ from those of {} ({})", fields_text(fields),
+                            files_.front().string(), fields_text(geometry_.fields)));
+    }
+  }
+  return cloud;
+}
+
+namespace {
+
+// 1 / the median interval of increasing stamps (none for fewer than two).
+std::optional<double> median_rate_hz(std::span<const double> stamps_s) {
+  if (stamps_s.size() < 2) return std::nullopt;
+  std::vector<double> dt;
+  for (std::size_t i = 1; i < stamps_s.size(); ++i) dt.push_back(stamps_s[i] - stamps_s[i - 1]);
+  const auto mid = dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2);
+  std::nth_element(dt.begin(), mid, dt.end());
+  if (!(*mid > 0.0)) return std::nullopt;
+  return 1.0 / *mid;
+}
+
+}  // namespace
+
 std::string CloudFilesSource::describe() const {
-  return fmt::format("{} {} file(s) from {}, {:g} Hz{}", format_ == Format::pcd ? "PCD" : "PLY",
-                     files_.size(), files_.front().string(), rate_hz_, loop_ ? ", looping" : "");
+  const char* format = format_ == Format::pcd ? "PCD" : "PLY";
+  if (!stamps_s_.empty()) {
+    const std::optional<double> rate = rate_hz();
+    return fmt::format("{} {} file(s) from {}, stamped {:.3f} to {:.3f} s{}", format,
+                       files_.size(), files_.front().string(), stamps_s_.front(),
+                       stamps_s_.back(),
+                       rate ? fmt::format(" (median {:.3g} Hz)", *rate) : std::string());
+  }
+  return fmt::format("{} {} file(s) from {}, {:g} Hz{}", format, files_.size(),
+                     files_.front().string(), rate_hz_, loop_ ? ", looping" : "");
+}
+
+std::optional<double> CloudFilesSource::rate_hz() const {
+  if (stamps_s_.empty()) return rate_hz_;
+  return median_rate_hz(stamps_s_);
+}
+
+double CloudFilesSource::time_of(std::uint64_t frame) const {
+  return stamps_s_.empty() ? static_cast<double>(frame) / rate_hz_ : stamps_s_[frame];
 }
 
 std::optional<double> CloudFilesSource::next_time() const {
   if (!loop_ && next_ >= clouds_.size()) return std::nullopt;
-  return static_cast<double>(next_) / rate_hz_;
+  return time_of(next_);
 }
 
 void CloudFilesSource::publish_next(Device& device) {
-  const Cloud& c = clouds_[next_ % clouds_.size()];
+  const std::size_t i = file_of(next_);
+  const Cloud* c = &clouds_[i];
+  Cloud reread;
+  if (c->columns.empty() && !geometry_.fields.empty()) {
+    reread = read_cloud(i);
+    c = &reread;
+  }
   OwnedFrame& f = device.frame_to_fill();
-  const std::size_t count = std::size_t{c.width} * c.height;
+  const std::size_t count = std::size_t{c->width} * c->height;
   f.reshape(geometry_.fields, count);
   for (std::size_t k = 0; k < geometry_.fields.size(); ++k)
-    std::memcpy(f.data(geometry_.fields[k].name), c.columns[k].data(), c.columns[k].size());
-  publish_frame(device, f, c.width, c.height, next_, rate_hz_);
+    std::memcpy(f.data(geometry_.fields[k].name), c->columns[k].data(), c->columns[k].size());
+  publish_frame(device, f, c->width, c->height, next_, time_of(next_));
 }
 
 void CloudFilesSource::skip_to(double t) {
-  next_ = std::max(next_, first_due_at_or_after(t, rate_hz_));
+  if (stamps_s_.empty()) {
+    next_ = std::max(next_, first_due_at_or_after(t, rate_hz_));
+    return;
+  }
+  while (next_ < stamps_s_.size() && stamps_s_[next_] < t) ++next_;
+}
+
+std::vector<Eigen::Isometry3d> CloudFilesSource::viewpoints() const {
+  std::vector<Eigen::Isometry3d> out;
+  for (std::size_t i = 0; i < clouds_.size(); ++i) {
+    if (!clouds_[i].viewpoint) {
+      throw io::FileError(files_[i], format_ == Format::pcd
+                                         ? "the header has no VIEWPOINT line"
+                                         : "a PLY file has no VIEWPOINT (only PCD files do)");
+    }
+    out.push_back(*clouds_[i].viewpoint);
+  }
+  return out;
+}
+
+PoseSource CloudFilesSource::viewpoint_poses() const {
+  struct Table {
+    std::vector<Eigen::Isometry3d> poses;  // per file
+    std::vector<double> stamps_s;          // per file; empty: frame j at j / rate
+    double rate_hz = 0.0;
+  };
+  auto table = std::make_shared<const Table>(Table{viewpoints(), stamps_s_, rate_hz_});
+  return [table](double stamp_s) -> Eigen::Isometry3d {
+    const Table& t = *table;
+    std::size_t file = 0;
+    if (t.stamps_s.empty()) {
+      const std::uint64_t frame = stamp_s < 0.0 ? 0 : frames_due(stamp_s, t.rate_hz) - 1;
+      file = static_cast<std::size_t>(frame % t.poses.size());
+    } else {
+      const auto it = std::upper_bound(t.stamps_s.begin(), t.stamps_s.end(), stamp_s);
+      file = it == t.stamps_s.begin() ? 0 : static_cast<std::size_t>(it - t.stamps_s.begin()) - 1;
+    }
+    return t.poses[file];
+  };
 }
 
 // --- DepthSequenceSource ----------------------------------------------------------------------
@@ -292,7 +410,8 @@ void DepthSequenceSource::publish_next(Device& device) {
               static_cast<float>(rgb.rgb[3 * p + 2]) / 255.0f};
     }
   }
-  publish_frame(device, f, depth.width, depth.height, next_, rate_hz_);
+  publish_frame(device, f, depth.width, depth.height, next_,
+                static_cast<double>(next_) / rate_hz_);
 }
 
 void DepthSequenceSource::skip_to(double t) {
@@ -313,6 +432,10 @@ ReplaySource::ReplaySource(std::shared_ptr<const io::FrameLogReader> log, std::s
     by_sequence_[e.sequence] = entries_.size();
     entries_.push_back(i);
   }
+  std::vector<double> stamps;
+  for (const std::size_t i : entries_) stamps.push_back(log_->entry(i).stamp_s);
+  std::sort(stamps.begin(), stamps.end());
+  rate_hz_ = median_rate_hz(stamps);
 }
 
 std::string ReplaySource::describe() const {

@@ -86,32 +86,55 @@ struct SourceGeometry {
   std::optional<Eigen::Isometry3d> T_world_sensor;
 };
 
-/// Point clouds from PCD or PLY files, frame j = file j % n at j / rate (once through unless
-/// looping). Every file is read and checked at construction; their fields (those a model field
-/// can hold: F4, F8, I4, U1, U2, U4, and F4 with COUNT 3 as vec3f) must agree.
+/// Point clouds from PCD or PLY files: frame j is file j % n at j / rate (once through unless
+/// looping), or, with stamps (one per file, strictly increasing: a recording), file j at
+/// stamps_s[j], once through. Every file is read and checked at construction; their fields
+/// (those a model field can hold: F4, F8, I4, U1, U2, U4, and F4 with COUNT 3 as vec3f) must
+/// agree. The clouds stay in memory up to kKeptBytes in all; the files after are read again as
+/// they are published (a long recording).
 class CloudFilesSource final : public Source {
  public:
   enum class Format { pcd, ply };
+  static constexpr std::size_t kKeptBytes = std::size_t{512} << 20;
   CloudFilesSource(Format format, std::vector<std::filesystem::path> files, double rate_hz,
                    bool loop);
+  CloudFilesSource(Format format, std::vector<std::filesystem::path> files,
+                   std::vector<double> stamps_s);
   const SourceGeometry& geometry() const { return geometry_; }
   std::string describe() const override;
-  std::optional<double> rate_hz() const override { return rate_hz_; }
+  /// The rate given, or with stamps 1 / their median interval (none for a single frame).
+  std::optional<double> rate_hz() const override;
   std::optional<double> next_time() const override;
   void publish_next(Device& device) override;
   void skip_to(double t) override;
 
+  /// Each file's VIEWPOINT (PCL's sensor origin and orientation) as T_world_sensor, in file
+  /// order; throws io::FileError naming the first file whose header states none (a PLY file
+  /// never does).
+  std::vector<Eigen::Isometry3d> viewpoints() const;
+  /// A device's pose from its frames' VIEWPOINTs: at a frame's stamp, the VIEWPOINT of the file
+  /// that frame came from (the newest frame at or before the stamp; the first before them all).
+  /// Throws as viewpoints().
+  PoseSource viewpoint_poses() const;
+
  private:
   struct Cloud {
     std::uint32_t width = 0, height = 0;
-    std::vector<std::vector<std::byte>> columns;  // parallel to geometry_.fields
+    std::vector<std::vector<std::byte>> columns;  // parallel to geometry_.fields; empty: not kept
+    std::optional<Eigen::Isometry3d> viewpoint;   // the header's, where it states one
   };
+  Cloud read_cloud(std::size_t file);  // checks its fields against the first file's
+  void read_all();
+  double time_of(std::uint64_t frame) const;
+  std::size_t file_of(std::uint64_t frame) const { return frame % clouds_.size(); }
+
   Format format_;
   std::vector<std::filesystem::path> files_;
   std::vector<Cloud> clouds_;
   SourceGeometry geometry_;
-  double rate_hz_;
-  bool loop_;
+  double rate_hz_ = 0.0;
+  std::vector<double> stamps_s_;  // empty: frames at j / rate
+  bool loop_ = false;
   std::uint64_t next_ = 0;
 };
 
@@ -147,6 +170,8 @@ class ReplaySource final : public Source {
                SourceGeometry geometry);
   const SourceGeometry& geometry() const { return geometry_; }
   std::string describe() const override;
+  /// 1 / the median interval between the device's logged frames (none for a single frame).
+  std::optional<double> rate_hz() const override { return rate_hz_; }
   std::optional<double> next_time() const override;
   void publish_next(Device& device) override;
   void skip_to(double t) override;
@@ -163,6 +188,7 @@ class ReplaySource final : public Source {
   std::vector<std::size_t> entries_;  // log indices of this device's frames, in log order
   std::map<std::uint64_t, std::size_t> by_sequence_;
   double t0_ = 0.0;
+  std::optional<double> rate_hz_;
   std::size_t next_ = 0;
 };
 

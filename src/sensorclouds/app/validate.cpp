@@ -592,6 +592,12 @@ ValidateRun validate(const AppLoader& load, const ValidateOptions& options) {
     out.allowed_s = out.slowest_period_s + 0.010;
     out.scenarios = make_scenarios(*app, options);
   }
+  if (options.only) {
+    if (*options.only >= out.scenarios.size())
+      throw std::invalid_argument(fmt::format("validate: there is no scenario {} (of {})",
+                                              *options.only, out.scenarios.size()));
+    out.scenarios = {out.scenarios[*options.only]};
+  }
   const std::size_t total = out.scenarios.size();
   std::vector<std::optional<ScenarioResult>> results(total);
   std::atomic<std::size_t> next{0}, done{0};

@@ -86,6 +86,8 @@ struct ValidateOptions {
   std::uint64_t seed = 1;
   unsigned jobs = 0;  // parallel scenarios; 0: one per core
   std::filesystem::path world;  // the scanned static world (required)
+  /// Run only this scenario of those the seed and counts draw (to look again at one).
+  std::optional<std::size_t> only;
   const std::atomic<bool>* stop = nullptr;
   /// From the calling thread about every 0.2 s: scenarios done, in all.
   std::function<void(std::size_t, std::size_t)> on_progress;

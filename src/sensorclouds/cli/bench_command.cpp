@@ -32,7 +32,7 @@ Command add_bench(CLI::App& app) {
       ->check(CLI::ExistingFile);
   sub->add_option("--reps", o->reps,
                   "timed repetitions of every measurement (default: 200 for the fast ones, 100 "
-                  "for insert-full, 20 for occupancy, process-dense and scale)")
+                  "for insert-full, 20 for occupancy, process-dense, scale and icp)")
       ->check(CLI::Range(1, 1000000));
   sub->add_option("--slow-reps", o->slow_reps,
                   "timed repetitions of OctoMap's ray casting (default 5; about 1.5 s each)")

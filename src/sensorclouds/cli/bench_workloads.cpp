@@ -17,6 +17,8 @@
 
 #include "sensorclouds/cli/alloc_counter.hpp"
 #include "sensorclouds/cli/bench_cell.hpp"
+#include "sensorclouds/cli/bench_icp.hpp"
+#include "sensorclouds/cli/bench_monitor.hpp"
 #include "sensorclouds/cli/bench_modules.hpp"
 #include "sensorclouds/cli/bench_occupancy.hpp"
 #include "sensorclouds/cli/bench_progress.hpp"
@@ -46,7 +48,7 @@ namespace {
 
 constexpr std::string_view kWorkloads[] = {
     "insert-small", "insert-full", "occupancy", "process-active", "process-dense", "cell-cycle",
-    "scale",
+    "monitor-cycle", "scale", "icp",
 };
 
 constexpr double kResolution = 0.025;
@@ -356,8 +358,12 @@ class Bench {
         process(report, w == "process-dense");
       } else if (w == "cell-cycle") {
         cell_cycle(report);
+      } else if (w == "monitor-cycle") {
+        monitor_cycle(report);
       } else if (w == "scale") {
         scale(report);
+      } else if (w == "icp") {
+        report.workloads.push_back(icp_workload(reps(20), *progress_, report.targets));
       }
     }
     progress.finish();
@@ -389,7 +395,10 @@ class Bench {
     if (selected("process-active")) s += reps(200) * 0.0006;
     if (selected("process-dense")) s += 2.0 + reps(20) * 0.05 + reps(200) * 0.002;
     if (selected("cell-cycle")) s += 2 * (reps(300) + kCellWarmup) * kCellCycleEstimateS;
+    if (selected("monitor-cycle"))
+      s += kMonitorScanEstimateS + 2 * (reps(600) + kMonitorWarmup) * kMonitorCycleEstimateS;
     if (selected("scale")) s += scale_plan_s();
+    if (selected("icp")) s += (reps(20) + 1) * kIcpStartEstimateS;
     return s;
   }
   double scale_plan_s() const {
@@ -405,6 +414,21 @@ class Bench {
       WorkloadResult r = cell_cycle_workload(threads, kCellWarmup, reps(300), *progress_);
       report.targets.push_back({fmt::format("cell-cycle ({} thread{}): full cycle p99", threads,
                                             threads == 1 ? "" : "s"),
+                                r.cycle_us.p99 * 1e-3, "<=", 5.0, "ms"});
+      report.workloads.push_back(std::move(r));
+    }
+  }
+
+  // The safety monitor's decision cycle on the same cell, newest frames to the command, beside
+  // the cell's pipeline alone (cell-cycle): against its 5 ms target.
+  static constexpr int kMonitorWarmup = 30;
+  void monitor_cycle(BenchReport& report) {
+    constexpr int kThreads[] = {1, 2};
+    for (WorkloadResult& r :
+         monitor_cycle_workloads(kThreads, kMonitorWarmup, reps(600), *progress_)) {
+      const double threads = r.numbers.front().second;
+      report.targets.push_back({fmt::format("monitor-cycle ({:g} thread{}): frames to command p99",
+                                            threads, threads == 1 ? "" : "s"),
                                 r.cycle_us.p99 * 1e-3, "<=", 5.0, "ms"});
       report.workloads.push_back(std::move(r));
     }

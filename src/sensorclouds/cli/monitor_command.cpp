@@ -20,7 +20,8 @@ Command add_scan(CLI::App& app) {
               "sensors over its first seconds of data (the robot left out)");
   sub->add_option("config", o->config, "application file with a safety: section")->required();
   sub->add_option("--out", o->out, "world file to write (.scw), atomically")->required();
-  sub->add_option("--until", o->scan.until_s, "seconds of data to scan, from the start")
+  sub->add_option("--until", o->scan.until_s,
+                  "seconds of data to scan, from the first frame (a recording's first stamp)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   sub->add_option("--min-fraction", o->scan.min_fraction,
@@ -31,8 +32,11 @@ Command add_scan(CLI::App& app) {
   sub->footer(
       "The sensors are the file's safety.sensors; frames are taken in data time, as fast as "
       "possible. Scan over the robot's whole programme, so that what its links hide at one pose "
-      "is seen at another; the simulated cell is scanned without its person.\nExamples:\n  sensorclouds scan configs/monitor.yaml --out cell.scw\n"
-      "  sensorclouds monitor configs/monitor.yaml --world cell.scw --duration 30");
+      "is seen at another; the simulated cell is scanned without its person. A recording is "
+      "scanned at the file's options.rate (give the recording's).\nExamples:\n"
+      "  sensorclouds scan configs/monitor.yaml --out cell.scw\n"
+      "  sensorclouds monitor configs/monitor.yaml --world cell.scw --duration 30\n"
+      "  sensorclouds scan configs/recording.yaml --out rec.scw --until 1.0");
   return [o] {
     app::LoadOptions l;
     if (o->seed != 0) l.seed = o->seed;
@@ -75,7 +79,9 @@ Command add_monitor(CLI::App& app) {
       "  sensorclouds monitor configs/monitor.yaml --world cell.scw --as-fast-as-possible "
       "--duration 30\n"
       "  sensorclouds monitor configs/monitor.yaml --world cell.scw --empty-cell "
-      "--as-fast-as-possible --duration 600");
+      "--as-fast-as-possible --duration 600\n"
+      "  sensorclouds monitor configs/recording.yaml --world rec.scw --fast --events "
+      "events.jsonl   # a recording, every frame in timestamp order; t is data time");
   return [o] {
     app::LoadOptions l = load_options(o->live);
     l.world = o->world;

@@ -9,6 +9,7 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <numbers>
 
 #include "sensorclouds/cli/commands.hpp"
 #include "sensorclouds/io/world_file.hpp"
@@ -141,14 +142,24 @@ void add_live_options(CLI::App& sub, LiveOptions& o) {
   sub.add_option("--duration", o.duration_s, "seconds to run; 0 runs until Ctrl-C")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  sub.add_option("--rate", o.rate_hz, "cycles per second (default: the file's options.rate, 30)")
-      ->check(CLI::PositiveNumber);
+  CLI::Option* rate =
+      sub.add_option("--rate", o.rate_hz,
+                     "cycles per second (default: the file's options.rate, 30)")
+          ->check(CLI::PositiveNumber);
   sub.add_option("--threads", o.threads, "worker threads (default: the file's options.threads)")
       ->check(CLI::Range(1, 256));
   sub.add_option("--cycles", o.cycles, "stop after this many cycles");
-  sub.add_flag("--as-fast-as-possible", o.as_fast_as_possible,
-               "step simulated time by 1/rate per cycle, without threads or waiting "
-               "(deterministic)");
+  CLI::Option* steps =
+      sub.add_flag("--as-fast-as-possible", o.as_fast_as_possible,
+                   "step data time by 1/rate per cycle, without threads or waiting "
+                   "(deterministic); a cycle takes the newest frame each device has by then");
+  sub.add_flag("--fast", o.fast,
+               "step data time frame by frame, without threads or waiting (deterministic): a "
+               "cycle at each frame's timestamp, so every frame of every device is taken, in "
+               "timestamp order (frames due at the same time share a cycle); stops when every "
+               "source ran out. For recordings; --duration counts from the first frame")
+      ->excludes(steps)
+      ->excludes(rate);
   sub.add_option("--events", o.events,
                  "write one JSON line per cycle to this file (with a safety monitor: one per "
                  "change of its state)");
@@ -198,6 +209,7 @@ int run_live(app::Application& a, const LiveOptions& o) {
   r.duration_s = o.duration_s;
   r.max_cycles = o.cycles;
   r.stepped = o.as_fast_as_possible;
+  r.frame_steps = o.fast;
   // With a monitor the events are its state changes; without, one line per cycle.
   (a.monitor() != nullptr ? r.state_events : r.events) = o.events;
   r.record_dir = o.record;
@@ -274,11 +286,34 @@ io::WorldFile scan_live(app::Application& a, app::ScanOptions options,
   const app::ScanResult r = app::scan(a, options);
   printer.finish();
   io::write_world(out, r.world);
+  // The data scanned: up to --until, or all of a shorter recording.
+  const double scanned_s =
+      r.cycles == 0 ? 0.0 : static_cast<double>(r.cycles - 1) / a.rate_hz();
   fmt::print(
       "static world: {} voxels from {} cycles ({:.2f} s of data; a voxel seen in {:.0f} % of them "
       "or more, {} lone voxels removed as outliers) -> {}\n",
-      r.world.voxels.size(), r.cycles, options.until_s, 100.0 * options.min_fraction, r.outliers,
+      r.world.voxels.size(), r.cycles, scanned_s, 100.0 * options.min_fraction, r.outliers,
       out.string());
+  for (const app::ScanRegistration& g : r.registrations) {
+    if (!g.T_world_sensor) {
+      fmt::print("{}: pose by ICP: none of its {} frames registered against the world, none "
+                 "merged\n",
+                 g.device, g.rejected);
+      continue;
+    }
+    const Eigen::Isometry3d& T = *g.T_world_sensor;
+    Eigen::Quaterniond q(T.linear());
+    if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // the same rotation, written with w >= 0
+    const safety::PoseError moved = safety::pose_error(T, g.T_world_mount);
+    fmt::print(
+        "{}: pose by ICP: {} frames merged, {} rejected; registered {:.1f} mm and {:.2f} deg from "
+        "the mount (frames within {:.1f} mm RMS, fitness {:.3g} m^2):\n  mount: {{position: "
+        "[{:.5f}, {:.5f}, {:.5f}], quaternion: [{:.6f}, {:.6f}, {:.6f}, {:.6f}]}}\n",
+        g.device, g.merged, g.rejected, moved.translation_m * 1e3,
+        moved.rotation_rad * 180.0 / std::numbers::pi, g.spread_m * 1e3, g.fitness_m2,
+        T.translation().x(),
+        T.translation().y(), T.translation().z(), q.w(), q.x(), q.y(), q.z());
+  }
   return r.world;
 }
 

@@ -26,6 +26,7 @@ struct LiveOptions {
   int threads = 0;       // 0: the application's
   std::uint64_t cycles = 0;
   bool as_fast_as_possible = false;
+  bool fast = false;  // frame by frame in timestamp order (app::RunOptions::frame_steps)
   std::string events;
   std::string record;
 };

@@ -25,6 +25,7 @@ Command add_validate(CLI::App& app) {
     std::optional<std::size_t> faults;
     std::uint64_t seed = 1;
     unsigned jobs = 0;
+    std::optional<std::size_t> only;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand(
@@ -44,6 +45,9 @@ Command add_validate(CLI::App& app) {
                   "static world from `sensorclouds scan` (default: scanned first, into a "
                   "temporary file)");
   sub->add_option("--jobs", o->jobs, "scenarios run in parallel (default: one per core)");
+  sub->add_option("--only", o->only,
+                  "run only this scenario (its index in the JSON report) of those the seed and "
+                  "counts draw");
   sub->add_option("--json", o->json, "also write the report, every scenario included, as JSON");
   sub->footer(
       "Approaches at 0.5 to 2.0 m/s: walk in, start unseen by a sensor, along the camera's axis, "
@@ -51,7 +55,8 @@ Command add_validate(CLI::App& app) {
       "frames dropped, frozen, repeated, reordered, delayed, a masked camera, NaN joints. Exit "
       "code 0 when every limit holds, 1 otherwise.\nExamples:\n"
       "  sensorclouds validate --scenarios 100\n"
-      "  sensorclouds validate configs/monitor.yaml --scenarios 1000 --seed 7 --json v.json");
+      "  sensorclouds validate configs/monitor.yaml --scenarios 1000 --seed 7 --json v.json\n"
+      "  sensorclouds validate --scenarios 1000 --seed 7 --only 424   # one of those again");
   return [o] {
     const bool builtin = o->config.empty();
     const std::string text = builtin ? std::string(app::embedded_monitor_yaml()) : std::string();
@@ -82,6 +87,7 @@ Command add_validate(CLI::App& app) {
     v.faults = o->faults.value_or(std::max<std::size_t>(1, o->scenarios / 10));
     v.seed = o->seed;
     v.jobs = o->jobs;
+    v.only = o->only;
     v.world = world;
     const app::ValidateRun run = validate_live(load, v);
     const ValidateSummary s = summarize(run);

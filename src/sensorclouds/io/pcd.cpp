@@ -39,13 +39,14 @@ PcdCloud to_cloud(detail::PcdHeader header) {
   return cloud;
 }
 
-PcdCloud parse_file(std::string_view file) {
+PcdFile parse_file(std::string_view file) {
   if (file.empty()) {
     throw detail::FormatError("empty file");
   }
   detail::PcdHeader header = detail::parse_header(file);
   decode_data(file.substr(header.data_offset), header);
-  return to_cloud(std::move(header));
+  const bool stated = header.viewpoint_stated;
+  return {to_cloud(std::move(header)), stated};
 }
 
 void check_writable(const fs::path& path, const PcdCloud& cloud) {
@@ -82,6 +83,10 @@ std::string encode(const PcdCloud& cloud, PcdEncoding encoding) {
 }  // namespace
 
 PcdCloud read_pcd(const fs::path& path) {
+  return read_pcd_file(path).cloud;
+}
+
+PcdFile read_pcd_file(const fs::path& path) {
   return detail::read_and_decode(path, "a PCD file", parse_file);
 }
 

@@ -175,6 +175,15 @@ class PcdCloud {
 // allocating more than the file's contents justify.
 PcdCloud read_pcd(const std::filesystem::path& path);
 
+// A cloud and what its header says beyond it: whether it states a VIEWPOINT (without one the
+// cloud's viewpoint is the identity, as PCL assumes).
+struct PcdFile {
+  PcdCloud cloud;
+  bool viewpoint_stated = false;
+};
+// read_pcd, telling also whether the header states a VIEWPOINT.
+PcdFile read_pcd_file(const std::filesystem::path& path);
+
 // Writes a v0.7 file (VERSION is always written as 0.7). Reading it back gives a cloud equal to
 // `cloud` (with version "0.7"); in ascii, NaNs keep their sign but not a non-default payload.
 // Throws FileError if the file cannot be written, the cloud has no fields, or binary_compressed

@@ -57,6 +57,7 @@ struct PcdHeader {
   std::uint64_t height = 1;
   std::uint64_t points = 0;
   PcdCloud::Viewpoint viewpoint = PcdCloud::kIdentityViewpoint;
+  bool viewpoint_stated = false;  // the header has a VIEWPOINT line
   PcdEncoding encoding = PcdEncoding::kAscii;
   std::size_t data_offset = 0;  // first byte after the DATA line
 };

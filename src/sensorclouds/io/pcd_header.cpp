@@ -309,6 +309,7 @@ PcdHeader parse_header(std::string_view file) {
   parse_fields(raw, header);
   parse_dimensions(raw, header);
   header.viewpoint = parse_viewpoint(raw.viewpoint);
+  header.viewpoint_stated = raw.viewpoint.present();
   header.encoding = parse_encoding(raw.data);
   header.data_offset = raw.data_offset;
   return header;

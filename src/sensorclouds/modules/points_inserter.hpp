@@ -30,6 +30,24 @@ struct PointsInserter {
   }
 };
 
+/// Like PointsInserter, and also a 1 into "points" (bound to e.g. "points_cam0"): a Count
+/// aggregator there gives this device's own points per voxel, as a safety sensor needs.
+struct CountedPointsInserter {
+  static constexpr std::string_view name = "points";
+  using contract = Contract<DataIn<"x", float>, DataIn<"y", float>, DataIn<"z", float>,
+                            ModelOut<"x", float>, ModelOut<"y", float>, ModelOut<"z", float>,
+                            ModelOut<"points", std::uint8_t>>;
+
+  std::string points_field = "points";
+  Bindings bindings() const { return {{"points", points_field}}; }
+
+  template <class In, class Out>
+  void operator()(const In& in, Out& out, const InsertContext& ctx) const {
+    PointsInserter{}(in, out, ctx);
+    out.template write<"points">(std::uint8_t{1});
+  }
+};
+
 /// Like PointsInserter, and also writes a hit (1) into an occupancy field, for a log-odds or
 /// count aggregator.
 struct HitsInserter {

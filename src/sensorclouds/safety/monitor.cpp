@@ -73,6 +73,7 @@ Monitor::Monitor(std::vector<RegionSpec> regions, std::vector<MonitorSensor> sen
   fused_counter_.resize(regions_.size());
   sensor_cluster_.assign(sensors_.size() * regions_.size(), 0);
   fused_cluster_.assign(regions_.size(), 0);
+  unseen_cells_.assign(regions_.size(), 0);
   sensor_threshold_.assign(sensors_.size() * regions_.size(), 0);
   frame_ok_.assign(sensors_.size(), false);
   view_mask_.resize(sensors_.size());
@@ -135,7 +136,7 @@ void Monitor::place_robot(double t_s) {
   watchdog_.joint_state(js);
   if (js && js->count == robot_.model->joint_count()) history_.push(*js);
   if (history_.size() == 0) {
-    body_.count = 0;
+    body_.clear(static_cast<float>(robot_.margin_m));
     robot_speed_mps_ = robot_.max_speed_mps;  // unknown: the fastest
     return;
   }
@@ -161,8 +162,7 @@ void Monitor::fill_body(double t_s) {
   const std::size_t max_samples = std::max<std::size_t>(1, RobotBody::kMaxCapsules / per_sample);
   const std::size_t samples = std::clamp<std::size_t>(
       static_cast<std::size_t>(std::ceil(body_window_s_ / kBodyStepS)) + 1, 1, max_samples);
-  body_.margin_m = static_cast<float>(robot_.margin_m);
-  body_.count = 0;
+  body_.clear(static_cast<float>(robot_.margin_m));
   const double max_ahead = 2.0 * (robot_.connection != nullptr ? robot_.connection->period_s() : 0.0);
   const Eigen::Vector3d tool(0.0, 0.0, robot_.tool_length_m);
   const auto r = static_cast<float>(robot_.link_radius_m);
@@ -178,7 +178,7 @@ void Monitor::fill_body(double t_s) {
       const Eigen::Vector3d b =
           i + 1 < per_sample ? Eigen::Vector3d(robot_.T_world_base * scratch_poses_[i + 1].translation())
                              : Eigen::Vector3d(robot_.T_world_base * (scratch_poses_[i] * tool));
-      body_.links[body_.count++] = {a.cast<float>(), b.cast<float>(), r};
+      body_.add(a.cast<float>(), b.cast<float>(), r);
     }
   }
 }
@@ -260,7 +260,7 @@ void Monitor::evaluate(const Pipeline& pipeline) {
   for (std::size_t r = 0; r < R; ++r) {
     const std::uint32_t need = regions_[r].density.min_points;
     fused_cluster_[r] = fused_counter_[r].max_window();
-    decision_.fused_evaluation(r, fused_cluster_[r] >= need);
+    decision_.fused_evaluation(r, fused_cluster_[r] >= need || unseen_cells_[r] > 0);
     for (std::size_t s = 0; s < sensors_.size(); ++s) {
       if (!frame_ok_[s]) continue;
       sensor_cluster_[s * R + r] = sensor_counter_[s * R + r].max_window();
@@ -279,6 +279,7 @@ const Verdict& Monitor::after_cycle(double t_s, std::span<const SensorFrame> fra
     frame_ok_[s] = frames[s].took && watchdog_.frame(s, frames[s].stamp_s, frames[s].sequence);
   }
   check_masks(frames);
+  check_unseen(frames);
   evaluate(*pipeline_);
   watchdog_.check(t_s, decision_);
   if (world_ == nullptr) {
@@ -313,6 +314,50 @@ void Monitor::check_masks(std::span<const SensorFrame> frames) {
                    100.0 * view_mask_[s]->params().masked_fraction);
     decision_.fault(Fault::sensor_masked, mask_detail_);
     frame_ok_[s] = false;  // what a masked sensor shows is not evaluated
+  }
+}
+
+void Monitor::check_unseen(std::span<const SensorFrame> frames) {
+  if (!params_.unseen_is_occupied || world_ == nullptr) return;
+  bool fresh = false;  // without a new camera frame the last frame's finding stands
+  for (std::size_t s = 0; s < sensors_.size(); ++s) fresh |= view_mask_[s] && frame_ok_[s];
+  if (!fresh) return;
+  const Grid& grid = world_->grid();
+  for (std::size_t r = 0; r < regions_.size(); ++r) {
+    unseen_cells_[r] = 0;
+    if (regions_[r].kind != RegionKind::protective) continue;
+    const double step = std::max(regions_[r].density.cluster_m, grid.resolution_m());
+    const Box b = placed_[r].bounds();
+    const Eigen::Vector3d extent = b.max_m - b.min_m;
+    const auto cells = [&](int axis) {
+      return std::max(1, static_cast<int>(std::ceil(extent[axis] / step)));
+    };
+    const int nx = cells(0), ny = cells(1), nz = cells(2);
+    for (int k = 0; k < nz; ++k) {
+      for (int j = 0; j < ny; ++j) {
+        for (int i = 0; i < nx; ++i) {
+          const Eigen::Vector3d c = b.min_m + step * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+          if (!placed_[r].contains(c) || body_.contains(c.cast<float>())) continue;
+          VoxelIndex v;
+          if (grid.voxel_of(c.cast<float>(), v) && world_->occupied(v)) continue;
+          // Seen by a camera; or hidden from one, which the world left it in view of, by
+          // something nearer that is neither the robot nor the world. A camera with no depth
+          // there says nothing.
+          bool seen = false, hidden = false;
+          for (std::size_t s = 0; s < sensors_.size() && !seen; ++s) {
+            if (!view_mask_[s] || !frame_ok_[s]) continue;  // no good frame: sees nothing
+            const ViewMask::PointView pv = view_mask_[s]->view_of(
+                c, frames[s].depth_m, frames[s].width, frames[s].height, 0.5 * step);
+            seen = pv.seen_now;
+            if (!pv.seen_in_world || !pv.hidden_by_valid) continue;
+            const Eigen::Vector3f by = pv.hidden_by_world_m.cast<float>();
+            VoxelIndex w;
+            hidden |= !body_.contains(by) && !(grid.voxel_of(by, w) && world_->near(w));
+          }
+          unseen_cells_[r] += !seen && hidden;
+        }
+      }
+    }
   }
 }
 
@@ -358,9 +403,9 @@ std::string_view Monitor::event_json(double t_s) {
   bool first = true;
   for (std::size_t r = 0; r < regions_.size(); ++r) {
     if (!decision_.region_violated(r)) continue;
-    fmt::format_to(out, "{}{{\"name\":\"{}\",\"kind\":\"{}\",\"fused_points\":{},\"sensors\":{}}}",
+    fmt::format_to(out, "{}{{\"name\":\"{}\",\"kind\":\"{}\",\"fused_points\":{},\"unseen_cells\":{},\"sensors\":{}}}",
                    first ? "" : ",", regions_[r].name, name_of(regions_[r].kind),
-                   fused_cluster_[r], decision_.sensors_latched(r));
+                   fused_cluster_[r], unseen_cells_[r], decision_.sensors_latched(r));
     first = false;
   }
   event_.append("],\"sensors\":{");

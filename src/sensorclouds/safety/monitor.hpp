@@ -82,6 +82,13 @@ struct MonitorParams {
   // up to 73 ms, 0.12 m at 1.6 m/s) plus the intrusion a sensor needs before its points make a
   // cluster (two beams on a 70 mm leg: about 0.05 m).
   double detection_margin_m = 0.2;
+  // Off by default: a protective region's cells (cubes of its cluster size) that no healthy
+  // depth camera on a fixed mount sees this cycle, and that one of them, which the static world
+  // left them in view of, sees hidden behind something nearer that is not the robot, count as
+  // occupied: a view blocked by something new may hide a person. A cell hidden by the robot's
+  // own body, inside or behind the static world, or where a camera returns no depth at all
+  // (the masked rule's part), does not count.
+  bool unseen_is_occupied = false;
 };
 
 /// What one sensor handed over this cycle.
@@ -135,6 +142,8 @@ class Monitor {
     return sensor_cluster_[s * regions_.size() + r];
   }
   std::uint32_t fused_cluster(std::size_t r) const { return fused_cluster_[r]; }
+  /// Region r's cells no healthy sensor sees this cycle (MonitorParams::unseen_is_occupied).
+  std::uint32_t unseen_cells(std::size_t r) const { return unseen_cells_[r]; }
   /// The points sensor s must put in one cluster of region r (its density, or its detection
   /// capability for the region's smallest object at the region's far side).
   std::uint32_t sensor_threshold(std::size_t s, std::size_t r) const {
@@ -164,6 +173,7 @@ class Monitor {
   void command(double t_s);
   void thresholds();
   void check_masks(std::span<const SensorFrame> frames);
+  void check_unseen(std::span<const SensorFrame> frames);
 
   std::vector<RegionSpec> regions_;
   std::vector<MonitorSensor> sensors_;
@@ -192,7 +202,7 @@ class Monitor {
   std::vector<std::size_t> points_column_, roi_column_;
   std::vector<ClusterCounter> sensor_counter_;  // [s * regions + r]
   std::vector<ClusterCounter> fused_counter_;   // [r]
-  std::vector<std::uint32_t> sensor_cluster_, fused_cluster_, sensor_threshold_;
+  std::vector<std::uint32_t> sensor_cluster_, fused_cluster_, sensor_threshold_, unseen_cells_;
   std::vector<bool> frame_ok_;
   std::vector<std::optional<ViewMask>> view_mask_;
   std::vector<bool> masked_;

@@ -52,7 +52,8 @@ struct RegionSpec {
   Density density;
   /// The smallest object to detect (0.07 a leg, 0.2 a body): each sensor's own threshold is then
   /// the points it puts on such an object at the region's far side (detection capability), not
-  /// density.min_points; the fused model keeps the density.
+  /// density.min_points; the fused model keeps the density, and so does a sensor that has
+  /// neither a camera's geometry nor a laser's (a point cloud device).
   std::optional<double> detect_m;
   int k = 1, n = 1;  // violated in k of the last n frames
 };

@@ -41,12 +41,27 @@ class ViewMask {
   bool masked(std::span<const float> depth_m, std::uint32_t width, std::uint32_t height) const {
     return masked_fraction(depth_m, width, height) > params_.masked_fraction;
   }
+  /// What the camera shows of a world point in this depth image (the image of the same camera,
+  /// as masked_fraction takes it).
+  struct PointView {
+    bool in_image = false;       // in front of the camera and inside its image
+    bool seen_now = false;  // a depth at its pixel or 8 around it reaches it (less slack_m)
+    bool seen_in_world = false;  // the static world leaves the point in view (less slack_m)
+    bool hidden_by_valid = false;         // not seen, and a valid depth nearer than it ...
+    Eigen::Vector3d hidden_by_world_m{};  // ... puts the first one of them here
+  };
+  /// Allocates nothing.
+  PointView view_of(const Eigen::Vector3d& p_world, std::span<const float> depth_m,
+                    std::uint32_t width, std::uint32_t height, double slack_m) const;
+
   /// Samples with a world depth (0: the camera sees none of the world; it is never masked).
   std::size_t expected_samples() const { return expected_; }
   const ViewMaskParams& params() const { return params_; }
 
  private:
   PinholeIntrinsics k_;
+  Eigen::Isometry3d T_world_camera_;
+  Eigen::Isometry3d T_camera_world_;
   ViewMaskParams params_;
   std::uint32_t cols_ = 0, rows_ = 0;
   std::vector<float> world_depth_m_;  // per sample; +inf: no world there
