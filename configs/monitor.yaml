@@ -20,7 +20,7 @@ options:
 devices:
   - name: rgbd
     source: {sim: rgbd}
-    inserters: [{module: rgbd, points: points_rgbd}]
+    inserters: [{module: depth_image, points: points_rgbd}]   # geometry only: colour is not evaluated
   - name: laser
     source: {sim: laser}
     inserters: [{module: laser_scan, points: points_laser}]

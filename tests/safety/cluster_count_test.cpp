@@ -7,6 +7,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <stdexcept>
 #include <tuple>
 #include <vector>
 
@@ -33,9 +34,13 @@ std::uint32_t brute_max_window(const std::vector<Weighted>& pts, double cluster)
   return static_cast<std::uint32_t>(best);
 }
 
-TEST(ClusterCounter, MatchesABruteForceEnumerationOfTheWindows) {
+// 0: every count cell by cell; 65536: in the dense box whenever the cells are compact enough.
+class ClusterCounterPath : public ::testing::TestWithParam<std::size_t> {};
+
+TEST_P(ClusterCounterPath, MatchesABruteForceEnumerationOfTheWindows) {
   std::mt19937_64 rng(1);
-  ClusterCounter c(4096);
+  ClusterCounter c(4096, 1, GetParam());
+  int dense = 0;
   for (int trial = 0; trial < 50; ++trial) {
     std::uniform_real_distribution<double> u(-0.6, 0.6);
     std::uniform_int_distribution<std::uint32_t> w(1, 9);
@@ -50,8 +55,72 @@ TEST(ClusterCounter, MatchesABruteForceEnumerationOfTheWindows) {
     }
     ASSERT_FALSE(c.overflow());
     EXPECT_EQ(c.total(), total);
+    dense += c.dense_now() ? 1 : 0;
     EXPECT_EQ(c.max_window(), brute_max_window(pts, 0.1)) << "trial " << trial;
   }
+  if (GetParam() == 0) {
+    EXPECT_EQ(dense, 0);
+  } else {
+    EXPECT_GT(dense, 10);  // both ways were taken
+    EXPECT_LT(dense, 50);
+  }
+}
+
+TEST_P(ClusterCounterPath, ACompactClusterBesideAFarPointIsCountedExactly) {
+  // A person-sized cluster and one point 3 m away: the box would be huge, so the far point
+  // sends the count cell by cell; both give the brute-force answer.
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(0.0, 0.4);
+  std::vector<Weighted> pts;
+  for (int i = 0; i < 400; ++i) pts.push_back({{u(rng), u(rng), 4 * u(rng)}, 1});
+  ClusterCounter c(4096, 1, GetParam());
+  c.clear(0.1);
+  for (const Weighted& a : pts) c.add(a.p, a.w);
+  EXPECT_EQ(c.dense_now(), GetParam() > 0);
+  EXPECT_EQ(c.max_window(), brute_max_window(pts, 0.1));
+  pts.push_back({{3.0, -3.0, 0.0}, 7});
+  c.add(pts.back().p, 7);
+  EXPECT_FALSE(c.dense_now());
+  EXPECT_EQ(c.max_window(), brute_max_window(pts, 0.1));
+}
+
+INSTANTIATE_TEST_SUITE_P(SparseAndDense, ClusterCounterPath, ::testing::Values(0, 65536));
+
+TEST(ClusterCounter, EachChannelMatchesBruteForceOverItsOwnPoints) {
+  // Three channels sharing cells (two sensors and their sum, as the monitor counts them):
+  // each channel's largest window is the brute force over the points of that channel alone.
+  std::mt19937_64 rng(3);
+  ClusterCounter c(4096, 3);
+  ASSERT_EQ(c.channels(), 3u);
+  int dense = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    std::uniform_real_distribution<double> u(-0.4, 0.4);
+    std::uniform_int_distribution<std::uint32_t> w(0, 6);
+    std::vector<Weighted> a, b, sum;
+    c.clear(0.1);
+    for (int i = 0; i < 20 + trial * 15; ++i) {
+      const Eigen::Vector3d p(u(rng), u(rng), u(rng));
+      const std::uint32_t wa = w(rng), wb = trial % 3 == 0 ? 0 : w(rng);
+      const std::uint32_t ws[3] = {wa, wb, wa + wb};
+      c.add(p, ws);
+      if (wa > 0) a.push_back({p, wa});
+      if (wb > 0) b.push_back({p, wb});
+      if (wa + wb > 0) sum.push_back({p, wa + wb});
+    }
+    std::uint32_t got[3] = {};
+    dense += c.dense_now() ? 1 : 0;
+    c.max_windows(got);
+    EXPECT_EQ(got[0], brute_max_window(a, 0.1)) << "trial " << trial;
+    EXPECT_EQ(got[1], brute_max_window(b, 0.1)) << "trial " << trial;
+    EXPECT_EQ(got[2], brute_max_window(sum, 0.1)) << "trial " << trial;
+    EXPECT_EQ(c.max_window(), got[0]);
+  }
+  EXPECT_GT(dense, 0);
+  EXPECT_LT(dense, 30);
+  EXPECT_THROW(ClusterCounter(16, 0), std::invalid_argument);
+  EXPECT_THROW(ClusterCounter(16, ClusterCounter::kMaxChannels + 1), std::invalid_argument);
+  const std::uint32_t two[2] = {1, 2};
+  EXPECT_THROW(c.add({0, 0, 0}, two), std::invalid_argument);
 }
 
 TEST(ClusterCounter, CountsWholeAnyClusterThatFitsInACubeOfHalfTheEdge) {

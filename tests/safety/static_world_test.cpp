@@ -3,13 +3,18 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <stdexcept>
 #include <set>
 #include <tuple>
+#include <vector>
 
 namespace sc::safety {
 namespace {
 
-TEST(VoxelSet, HoldsExactlyTheVoxelsItWasGiven) {
+// 0: the hashed table; 41: the plain array of a 41^3 grid (11 bricks per axis, the last partial).
+class VoxelSetLayout : public ::testing::TestWithParam<int> {};
+
+TEST_P(VoxelSetLayout, HoldsExactlyTheVoxelsItWasGiven) {
   std::mt19937_64 rng(1);
   std::uniform_int_distribution<int> c(0, 40);
   std::vector<VoxelIndex> in;
@@ -19,7 +24,8 @@ TEST(VoxelSet, HoldsExactlyTheVoxelsItWasGiven) {
     in.push_back(v);
     want.insert({v.x, v.y, v.z});
   }
-  const VoxelSet s(in);
+  const VoxelSet s(in, GetParam());
+  EXPECT_EQ(s.dense(), GetParam() > 0);
   EXPECT_EQ(s.size(), want.size());
   for (int x = 0; x <= 41; ++x)
     for (int y = 0; y <= 41; ++y)
@@ -29,6 +35,17 @@ TEST(VoxelSet, HoldsExactlyTheVoxelsItWasGiven) {
   std::set<std::tuple<int, int, int>> back;
   for (const VoxelIndex& v : s.voxels()) back.insert({v.x, v.y, v.z});
   EXPECT_EQ(back, want);
+}
+
+INSTANTIATE_TEST_SUITE_P(HashedAndDense, VoxelSetLayout, ::testing::Values(0, 41));
+
+TEST(VoxelSet, AGridPast512CubedIsHashedAndAVoxelOutsideTheGridIsRefused) {
+  const std::vector<VoxelIndex> far{{600, 3, 700}};
+  const VoxelSet big(far, 1024);
+  EXPECT_FALSE(big.dense());
+  EXPECT_TRUE(big.contains({600, 3, 700}));
+  EXPECT_FALSE(big.contains({600, 3, 701}));
+  EXPECT_THROW(VoxelSet(far, 512), std::invalid_argument);
 }
 
 TEST(StaticWorld, NearIsTheWorldDilatedByTheToleranceAgainstBruteForce) {

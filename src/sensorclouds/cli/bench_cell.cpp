@@ -9,16 +9,10 @@
 #include "sensorclouds/app/application.hpp"
 #include "sensorclouds/app/embedded_cell.hpp"
 #include "sensorclouds/cli/alloc_counter.hpp"
+#include "sensorclouds/cli/bench_stages.hpp"
 #include "sensorclouds/cli/bench_stats.hpp"
 
 namespace sc::cli {
-namespace {
-
-double stage_us(const Pipeline& p, StageId s) {
-  return static_cast<double>(p.timing(s).last_ns()) * 1e-3;
-}
-
-}  // namespace
 
 WorkloadResult cell_cycle_workload(int threads, int warmup, int reps, Progress& progress) {
   progress.task(fmt::format("cell-cycle: the simulated cell, {} thread{}", threads,
@@ -30,9 +24,7 @@ WorkloadResult cell_cycle_workload(int threads, int warmup, int reps, Progress& 
   Pipeline& pipeline = application->pipeline();
   const double rate = application->rate_hz();
 
-  std::vector<double> reset, insert, aggregate, process, cycle;
-  for (auto* v : {&reset, &insert, &aggregate, &process, &cycle})
-    v->reserve(static_cast<std::size_t>(reps));
+  StageSamples stages(static_cast<std::size_t>(reps));
   std::uint64_t allocations = 0, points = 0, thermal_cycles = 0;
   double active = 0.0;
   for (int k = 0; k < warmup + reps; ++k) {
@@ -43,11 +35,7 @@ WorkloadResult cell_cycle_workload(int threads, int warmup, int reps, Progress& 
     const std::uint64_t allocated = alloc_counter_stop();
     if (k < warmup) continue;
     allocations += allocated;
-    reset.push_back(stage_us(pipeline, StageId::reset));
-    insert.push_back(stage_us(pipeline, StageId::insert));
-    aggregate.push_back(stage_us(pipeline, StageId::aggregate));
-    process.push_back(stage_us(pipeline, StageId::process));
-    cycle.push_back(stage_us(pipeline, StageId::cycle));
+    stages.take(pipeline);
     for (const InserterStats& s : pipeline.inserter_stats()) points += s.cycle.points;
     active += static_cast<double>(pipeline.active_voxels());
     for (const app::AppDevice& d : application->devices()) {
@@ -67,11 +55,8 @@ WorkloadResult cell_cycle_workload(int threads, int warmup, int reps, Progress& 
   const double n = reps > 0 ? static_cast<double>(reps) : 1.0;
   r.points = static_cast<std::size_t>(static_cast<double>(points) / n);
   r.voxels = static_cast<std::size_t>(active / n);
-  r.phases.push_back({"insert", summarize(insert)});
-  r.phases.push_back({"aggregate", summarize(aggregate)});
-  r.phases.push_back({"process", summarize(process)});
-  r.phases.push_back({"reset", summarize(reset)});
-  r.cycle_us = summarize(cycle);
+  stages.append_phases(r);
+  r.cycle_us = summarize(stages.of(StageId::cycle));
   r.phases.push_back({"cycle", r.cycle_us});
   r.timed_allocations = allocations;
   r.model_bytes = pipeline.model_bytes();

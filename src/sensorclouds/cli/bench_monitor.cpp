@@ -15,6 +15,7 @@
 #include "sensorclouds/app/embedded_cell.hpp"
 #include "sensorclouds/app/scan.hpp"
 #include "sensorclouds/cli/alloc_counter.hpp"
+#include "sensorclouds/cli/bench_stages.hpp"
 #include "sensorclouds/cli/bench_stats.hpp"
 #include "sensorclouds/io/world_file.hpp"
 
@@ -75,6 +76,7 @@ WorkloadResult monitor_cycle(const ScannedWorld& world, int threads, int warmup,
 
   std::vector<double> before, execute, after, cycle;
   for (auto* v : {&before, &execute, &after, &cycle}) v->reserve(static_cast<std::size_t>(reps));
+  StageSamples stages(static_cast<std::size_t>(reps));
   std::uint64_t allocations = 0, changes = 0, stop_cycles = 0, slow_cycles = 0;
   for (int k = 0; k < warmup + reps; ++k) {
     const double t = static_cast<double>(k) / rate;
@@ -98,6 +100,7 @@ WorkloadResult monitor_cycle(const ScannedWorld& world, int threads, int warmup,
     allocations += allocated;
     before.push_back(us_between(t0, t1));
     execute.push_back(us_between(t1, t2));
+    stages.take(pipeline);
     after.push_back(us_between(t2, t3));
     cycle.push_back(us_between(t0, t3));
     changes += v.changed ? 1 : 0;
@@ -115,6 +118,7 @@ WorkloadResult monitor_cycle(const ScannedWorld& world, int threads, int warmup,
   r.voxels = static_cast<std::size_t>(pipeline.active_voxels());
   r.phases.push_back({"place robot and regions", summarize(before)});
   r.phases.push_back({"pipeline", summarize(execute)});
+  stages.append_phases(r, "pipeline: ");
   r.phases.push_back({"evaluate, decide, command", summarize(after)});
   r.cycle_us = summarize(cycle);
   r.phases.push_back({"cycle", r.cycle_us});

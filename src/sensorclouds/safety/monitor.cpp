@@ -69,13 +69,20 @@ Monitor::Monitor(std::vector<RegionSpec> regions, std::vector<MonitorSensor> sen
     scratch_poses_.resize(robot_.model->link_count());
   }
   placed_.resize(regions_.size());
-  sensor_counter_.resize(sensors_.size() * regions_.size());
-  fused_counter_.resize(regions_.size());
+  if (sensors_.size() + 1 > ClusterCounter::kMaxChannels)
+    throw std::invalid_argument(fmt::format("the monitor evaluates at most {} sensors",
+                                            ClusterCounter::kMaxChannels - 1));
+  for (std::size_t r = 0; r < regions_.size(); ++r)
+    counter_.emplace_back(std::size_t{16384}, sensors_.size() + 1);
+  weights_.assign(sensors_.size() + 1, 0);
+  windows_.assign(sensors_.size() + 1, 0);
   sensor_cluster_.assign(sensors_.size() * regions_.size(), 0);
   fused_cluster_.assign(regions_.size(), 0);
   unseen_cells_.assign(regions_.size(), 0);
   sensor_threshold_.assign(sensors_.size() * regions_.size(), 0);
   frame_ok_.assign(sensors_.size(), false);
+  roi_of_.assign(sensors_.size(), nullptr);
+  points_of_.assign(sensors_.size(), nullptr);
   view_mask_.resize(sensors_.size());
   masked_.assign(sensors_.size(), false);
   masked_fraction_.assign(sensors_.size(), 0.0);
@@ -232,38 +239,53 @@ void Monitor::thresholds() {
 void Monitor::evaluate(const Pipeline& pipeline) {
   const std::size_t R = regions_.size();
   for (std::size_t r = 0; r < R; ++r) {
-    fused_counter_[r].clear(regions_[r].density.cluster_m);
-    for (std::size_t s = 0; s < sensors_.size(); ++s)
-      sensor_counter_[s * R + r].clear(regions_[r].density.cluster_m);
+    counter_[r].clear(regions_[r].density.cluster_m);
   }
   const BlockStore& store = pipeline.store();
   const Grid& grid = pipeline.grid();
   const std::span<const std::uint32_t> slots = store.active_slots();
-  for (std::size_t id = 0; id < slots.size(); ++id) {
-    bool any = false;
-    for (std::size_t s = 0; s < sensors_.size() && !any; ++s)
-      any = frame_ok_[s] && store.frame_values<std::uint8_t>(roi_column_[s])[id] != 0;
-    if (!any) continue;
-    const Eigen::Vector3d p = grid.center_of(store.voxel_of_slot(slots[id]));
-    for (std::size_t r = 0; r < R; ++r) {
-      if (!placed_[r].contains(p)) continue;
-      std::uint32_t sum = 0;
-      for (std::size_t s = 0; s < sensors_.size(); ++s) {
-        if (!frame_ok_[s] || store.frame_values<std::uint8_t>(roi_column_[s])[id] == 0) continue;
-        const std::uint32_t n = store.frame_values<std::uint32_t>(points_column_[s])[id];
-        sensor_counter_[s * R + r].add(p, n);
-        sum += n;
+  const std::size_t S = sensors_.size();
+  for (std::size_t s = 0; s < S; ++s) {
+    roi_of_[s] = frame_ok_[s] ? store.frame_values<std::uint8_t>(roi_column_[s]) : nullptr;
+    points_of_[s] = store.frame_values<std::uint32_t>(points_column_[s]);
+  }
+  // Most of the model deviates nowhere: chunks of 64 voxels whose ROI bytes are all zero (an
+  // OR the compiler vectorizes) are passed over whole.
+  constexpr std::size_t kChunk = 64;
+  for (std::size_t base = 0; base < slots.size(); base += kChunk) {
+    const std::size_t end = std::min(slots.size(), base + kChunk);
+    std::uint8_t any_in_chunk = 0;
+    for (std::size_t s = 0; s < S; ++s) {
+      if (roi_of_[s] == nullptr) continue;
+      for (std::size_t id = base; id < end; ++id) any_in_chunk |= roi_of_[s][id];
+    }
+    if (any_in_chunk == 0) continue;
+    for (std::size_t id = base; id < end; ++id) {
+      bool any = false;
+      for (std::size_t s = 0; s < S && !any; ++s) any = roi_of_[s] != nullptr && roi_of_[s][id] != 0;
+      if (!any) continue;
+      const Eigen::Vector3d p = grid.center_of(store.voxel_of_slot(slots[id]));
+      for (std::size_t r = 0; r < R; ++r) {
+        if (!placed_[r].contains(p)) continue;
+        std::uint32_t sum = 0;
+        for (std::size_t s = 0; s < S; ++s) {
+          const bool in = roi_of_[s] != nullptr && roi_of_[s][id] != 0;
+          weights_[s] = in ? points_of_[s][id] : 0;
+          sum += weights_[s];
+        }
+        weights_[S] = sum;
+        counter_[r].add(p, weights_);
       }
-      fused_counter_[r].add(p, sum);
     }
   }
   for (std::size_t r = 0; r < R; ++r) {
     const std::uint32_t need = regions_[r].density.min_points;
-    fused_cluster_[r] = fused_counter_[r].max_window();
+    counter_[r].max_windows(windows_);
+    fused_cluster_[r] = windows_[sensors_.size()];
     decision_.fused_evaluation(r, fused_cluster_[r] >= need || unseen_cells_[r] > 0);
     for (std::size_t s = 0; s < sensors_.size(); ++s) {
       if (!frame_ok_[s]) continue;
-      sensor_cluster_[s * R + r] = sensor_counter_[s * R + r].max_window();
+      sensor_cluster_[s * R + r] = windows_[s];
       decision_.sensor_evaluation(s, r, sensor_cluster_[s * R + r] >= sensor_threshold_[s * R + r]);
     }
   }

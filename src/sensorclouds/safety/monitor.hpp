@@ -200,8 +200,10 @@ class Monitor {
   // Evaluation.
   const Pipeline* pipeline_ = nullptr;
   std::vector<std::size_t> points_column_, roi_column_;
-  std::vector<ClusterCounter> sensor_counter_;  // [s * regions + r]
-  std::vector<ClusterCounter> fused_counter_;   // [r]
+  std::vector<const std::uint8_t*> roi_of_;      // per cycle: null for a sensor not evaluated
+  std::vector<const std::uint32_t*> points_of_;  // per cycle
+  std::vector<ClusterCounter> counter_;  // [r]: channel s per sensor, channel S their sum
+  std::vector<std::uint32_t> weights_, windows_;  // one per channel, reused
   std::vector<std::uint32_t> sensor_cluster_, fused_cluster_, sensor_threshold_, unseen_cells_;
   std::vector<bool> frame_ok_;
   std::vector<std::optional<ViewMask>> view_mask_;

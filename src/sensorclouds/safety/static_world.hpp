@@ -1,6 +1,8 @@
 // The scanned static world as the deviation step asks it: is this voxel part of the world, or
-// within the tolerance of it? Voxels are kept as 4^3 bit masks in a hash table built once, so
-// memory follows the world's surface, not n^3, and a lookup in the cycle allocates nothing.
+// within the tolerance of it? Voxels are kept as 4^3 bit masks built once: for a grid of up to
+// 512^3 one mask per brick of the grid in a plain array (a lookup is one load, 2 MiB at 256^3),
+// for a larger one in a hash table, so memory follows the world's surface, not n^3. A lookup in
+// the cycle allocates nothing.
 #pragma once
 
 #include <cstddef>
@@ -16,10 +18,23 @@ namespace sc::safety {
 class VoxelSet {
  public:
   VoxelSet() = default;
-  explicit VoxelSet(std::span<const VoxelIndex> voxels);
-  bool contains(VoxelIndex v) const;
+  /// `grid_n`: the voxels per axis of the grid they lie in (0: unknown, always hashed).
+  explicit VoxelSet(std::span<const VoxelIndex> voxels, int grid_n = 0);
+  bool contains(VoxelIndex v) const {
+    if (v.x < 0 || v.y < 0 || v.z < 0) return false;
+    if (!bricks_.empty()) {
+      if (v.x >= grid_n_ || v.y >= grid_n_ || v.z >= grid_n_) return false;
+      const std::size_t b = brick_of(v);
+      return (bricks_[b] >> bit_of(v) & 1u) != 0;
+    }
+    return hashed_contains(v);
+  }
   std::size_t size() const { return size_; }
-  std::size_t bytes() const { return table_.size() * sizeof(Entry); }
+  std::size_t bytes() const {
+    return table_.size() * sizeof(Entry) + bricks_.size() * sizeof(std::uint64_t);
+  }
+  /// True when lookups go to the plain brick array.
+  bool dense() const { return !bricks_.empty(); }
   /// Every voxel of the set, in no particular order.
   std::vector<VoxelIndex> voxels() const;
 
@@ -29,10 +44,24 @@ class VoxelSet {
     std::uint64_t mask = 0;      // bit x + 4 (y + 4 z) of the block's 4^3 voxels
   };
   static constexpr std::uint64_t kEmpty = ~0ull;
+  /// Grids up to this many 4^3 bricks (512^3 voxels, 16 MiB of masks) get the plain array.
+  static constexpr std::size_t kMaxDenseBricks = std::size_t{1} << 21;
   static std::uint64_t key_of(VoxelIndex v);
+  static unsigned bit_of(VoxelIndex v) {
+    return static_cast<unsigned>((v.x & 3) + 4 * ((v.y & 3) + 4 * (v.z & 3)));
+  }
+  std::size_t brick_of(VoxelIndex v) const {
+    const auto nb = static_cast<std::size_t>(bricks_per_axis_);
+    return static_cast<std::size_t>(v.x >> 2) +
+           nb * (static_cast<std::size_t>(v.y >> 2) + nb * static_cast<std::size_t>(v.z >> 2));
+  }
   std::size_t slot_of(std::uint64_t key) const;
+  bool hashed_contains(VoxelIndex v) const;
 
-  std::vector<Entry> table_;
+  std::vector<Entry> table_;           // hashed: sparse bricks
+  std::vector<std::uint64_t> bricks_;  // dense: every brick of the grid
+  int grid_n_ = 0;
+  int bricks_per_axis_ = 0;
   std::size_t size_ = 0;
 };
 
