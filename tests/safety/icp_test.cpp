@@ -14,6 +14,7 @@
 
 #include "sensorclouds/sim/back_projection.hpp"
 #include "sensorclouds/sim/cell.hpp"
+#include "sensorclouds/sim/cell_clouds.hpp"
 
 namespace sc::safety {
 namespace {
@@ -27,34 +28,13 @@ const sim::RobotCell& empty_cell() {
 
 // The camera's valid pixels at time t, in its optical frame.
 std::vector<Eigen::Vector3f> camera_points(double t, std::uint64_t seed) {
-  const sim::RobotCell& cell = empty_cell();
-  std::mt19937_64 rng(seed);
-  const sim::RgbdFrame frame = cell.render_rgbd(t, rng);
-  sim::PointsSoA p;
-  sim::back_project(frame.depth, cell.rgbd_camera().intrinsics(), p);
-  std::vector<Eigen::Vector3f> out(p.size());
-  for (std::size_t i = 0; i < p.size(); ++i) out[i] = {p.x[i], p.y[i], p.z[i]};
-  return out;
+  return sim::camera_points(empty_cell(), t, seed);
 }
 
 // The world built so far: the camera's frame at t = 0 at its true pose and the laser's scan,
 // thinned to one point per 2.5 cm voxel as the scan's world keeps them.
 const IcpTarget& world_target() {
-  static const IcpTarget target = [] {
-    const sim::RobotCell& cell = empty_cell();
-    const Eigen::Isometry3d T = cell.rgbd_camera().T_world_sensor();
-    std::vector<Eigen::Vector3f> world;
-    for (const Eigen::Vector3f& p : camera_points(0.0, 1))
-      world.push_back((T * p.cast<double>()).cast<float>());
-    std::mt19937_64 rng(2);
-    const sim::LaserScan scan = cell.render_laser(0.0, rng);
-    for (std::size_t i = 0; i < scan.size(); ++i) {
-      if (!std::isfinite(scan.range_m[i])) continue;
-      const sim::Ray ray = cell.laser_scanner().beam_ray_world(static_cast<int>(i));
-      world.push_back((ray.origin + ray.direction * scan.range_m[i]).cast<float>());
-    }
-    return IcpTarget(voxel_downsample(world, 0.025));
-  }();
+  static const IcpTarget target(voxel_downsample(sim::start_world_points(empty_cell()), 0.025));
   return target;
 }
 

@@ -12,8 +12,8 @@
 
 #include "sensorclouds/cli/bench_stats.hpp"
 #include "sensorclouds/safety/icp.hpp"
-#include "sensorclouds/sim/back_projection.hpp"
 #include "sensorclouds/sim/cell.hpp"
+#include "sensorclouds/sim/cell_clouds.hpp"
 #if SC_HAVE_PCL_PEER
 #include "pcl_peer.hpp"
 #endif
@@ -32,31 +32,9 @@ double us_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
 }
 
-std::vector<Eigen::Vector3f> camera_points(const sim::RobotCell& cell, double t,
-                                           std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  const sim::RgbdFrame frame = cell.render_rgbd(t, rng);
-  sim::PointsSoA p;
-  sim::back_project(frame.depth, cell.rgbd_camera().intrinsics(), p);
-  std::vector<Eigen::Vector3f> out(p.size());
-  for (std::size_t i = 0; i < p.size(); ++i) out[i] = {p.x[i], p.y[i], p.z[i]};
-  return out;
-}
-
-// The world so far: the camera's frame at t = 0 at its true pose, and the laser's scan.
+// The world so far, thinned to one point per voxel as the scan keeps them.
 std::vector<Eigen::Vector3f> world_points(const sim::RobotCell& cell) {
-  const Eigen::Isometry3d T = cell.rgbd_camera().T_world_sensor();
-  std::vector<Eigen::Vector3f> world;
-  for (const Eigen::Vector3f& p : camera_points(cell, 0.0, 1))
-    world.push_back((T * p.cast<double>()).cast<float>());
-  std::mt19937_64 rng(2);
-  const sim::LaserScan scan = cell.render_laser(0.0, rng);
-  for (std::size_t i = 0; i < scan.size(); ++i) {
-    if (!std::isfinite(scan.range_m[i])) continue;
-    const sim::Ray ray = cell.laser_scanner().beam_ray_world(static_cast<int>(i));
-    world.push_back((ray.origin + ray.direction * scan.range_m[i]).cast<float>());
-  }
-  return safety::voxel_downsample(world, kWorldVoxelM);
+  return safety::voxel_downsample(sim::start_world_points(cell), kWorldVoxelM);
 }
 
 Eigen::Vector3d random_unit(std::mt19937_64& rng) {
@@ -131,7 +109,7 @@ WorkloadResult icp_workload(int reps, Progress& progress, std::vector<TargetChec
   const Eigen::Isometry3d truth = cell.rgbd_camera().T_world_sensor();
   const std::vector<Eigen::Vector3f> world = world_points(cell);
   const std::vector<Eigen::Vector3f> source =
-      safety::voxel_downsample(camera_points(cell, 0.5, 3), kSourceVoxelM);
+      safety::voxel_downsample(sim::camera_points(cell, 0.5, 3), kSourceVoxelM);
 
   const auto t0 = Clock::now();
   const safety::IcpTarget target(world);

@@ -424,13 +424,14 @@ class Bench {
   static constexpr int kMonitorWarmup = 30;
   void monitor_cycle(BenchReport& report) {
     constexpr int kThreads[] = {1, 2};
-    for (WorkloadResult& r :
-         monitor_cycle_workloads(kThreads, kMonitorWarmup, reps(600), *progress_)) {
-      const double threads = r.numbers.front().second;
-      report.targets.push_back({fmt::format("monitor-cycle ({:g} thread{}): frames to command p99",
+    std::vector<WorkloadResult> results =
+        monitor_cycle_workloads(kThreads, kMonitorWarmup, reps(600), *progress_);
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      const int threads = kThreads[i];
+      report.targets.push_back({fmt::format("monitor-cycle ({} thread{}): frames to command p99",
                                             threads, threads == 1 ? "" : "s"),
-                                r.cycle_us.p99 * 1e-3, "<=", 5.0, "ms"});
-      report.workloads.push_back(std::move(r));
+                                results[i].cycle_us.p99 * 1e-3, "<=", 5.0, "ms"});
+      report.workloads.push_back(std::move(results[i]));
     }
   }
 

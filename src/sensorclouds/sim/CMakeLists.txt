@@ -7,6 +7,7 @@ add_library(sc_sim
   bvh.cpp
   cell.cpp
   cell_caster.cpp
+  cell_clouds.cpp
   cell_layout.cpp
   cell_rgbd_camera.cpp
   depth_camera.cpp
