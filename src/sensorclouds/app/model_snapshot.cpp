@@ -2,7 +2,10 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
+#include <array>
 #include <cstring>
+#include <utility>
 
 #include "sensorclouds/io/pcd.hpp"
 #include "sensorclouds/io/ply.hpp"
@@ -103,6 +106,30 @@ ModelSnapshot snapshot(const Pipeline& pipeline, const std::vector<std::string>&
         std::memcpy(values.bytes.data() + i * sizeof(T), &value, sizeof(T));
       }
     });
+    s.fields.push_back(std::move(values));
+  }
+  return s;
+}
+
+ModelSnapshot persistent_snapshot(const Pipeline& pipeline) {
+  const BlockStore& store = pipeline.store();
+  std::vector<std::pair<std::array<std::uint32_t, 3>, std::uint32_t>> blocks;
+  for (const std::uint32_t b : store.live_blocks()) blocks.push_back({store.block_coords(b), b});
+  std::sort(blocks.begin(), blocks.end());
+  ModelSnapshot s;
+  for (const auto& [c, b] : blocks) {
+    for (std::uint32_t l = 0; l < BlockStore::kVoxels; ++l)
+      s.voxels.push_back(store.voxel_of_slot(BlockStore::slot_of(b, l)));
+  }
+  for (const FieldInfo& f : pipeline.fields()) {
+    if (f.lifetime != Lifetime::persistent) continue;
+    const std::size_t w = size_of(f.type);
+    FieldValues values{f.name, f.type, {}};
+    values.bytes.reserve(s.voxels.size() * w);
+    for (const auto& [c, b] : blocks) {
+      const std::byte* column = store.block_column(b, f.column);
+      values.bytes.insert(values.bytes.end(), column, column + BlockStore::kVoxels * w);
+    }
     s.fields.push_back(std::move(values));
   }
   return s;

@@ -20,13 +20,18 @@ struct FieldValues {
 };
 
 struct ModelSnapshot {
-  std::vector<VoxelIndex> voxels;  // the active voxels, in the order first touched
+  std::vector<VoxelIndex> voxels;  // the active voxels, in the order first touched (or see below)
   std::vector<FieldValues> fields;
   friend bool operator==(const ModelSnapshot&, const ModelSnapshot&) = default;
 };
 
 /// The named fields (every model field when empty) of every active voxel.
 ModelSnapshot snapshot(const Pipeline& pipeline, const std::vector<std::string>& fields = {});
+
+/// Every persistent field (a log-odds map, say) of every voxel of every block the model holds,
+/// active this cycle or not, blocks in coordinate order: what the model carries from one cycle
+/// to the next beyond the active voxels.
+ModelSnapshot persistent_snapshot(const Pipeline& pipeline);
 
 /// The first difference between two snapshots ("voxel 12 field temperature: ..."), or "".
 std::string first_difference(const ModelSnapshot& a, const ModelSnapshot& b);
