@@ -49,22 +49,14 @@ const std::vector<Eigen::Vector3f>& later_frame_coarse() {
   return source;
 }
 
-Eigen::Vector3d random_unit(std::mt19937_64& rng) {
-  std::normal_distribution<double> n;
-  Eigen::Vector3d v;
-  do {
-    v = {n(rng), n(rng), n(rng)};
-  } while (v.norm() < 1e-6);
-  return v.normalized();
-}
-
 // `truth` moved by translation_m along a random direction and turned by angle_rad about a
 // random axis through the sensor.
 Eigen::Isometry3d perturbed(const Eigen::Isometry3d& truth, double translation_m, double angle_rad,
                             std::mt19937_64& rng) {
   Eigen::Isometry3d T = truth;
-  T.translation() += translation_m * random_unit(rng);
-  T.linear() = Eigen::AngleAxisd(angle_rad, random_unit(rng)).toRotationMatrix() * truth.linear();
+  T.translation() += translation_m * sim::random_unit(rng);
+  T.linear() =
+      Eigen::AngleAxisd(angle_rad, sim::random_unit(rng)).toRotationMatrix() * truth.linear();
   return T;
 }
 

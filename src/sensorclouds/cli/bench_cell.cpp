@@ -56,12 +56,7 @@ WorkloadResult cell_cycle_workload(int threads, int warmup, int reps, Progress& 
   r.points = static_cast<std::size_t>(static_cast<double>(points) / n);
   r.voxels = static_cast<std::size_t>(active / n);
   stages.append_phases(r);
-  r.cycle_us = summarize(stages.of(StageId::cycle));
-  r.phases.push_back({"cycle", r.cycle_us});
-  r.timed_allocations = allocations;
-  r.model_bytes = pipeline.model_bytes();
-  r.peak_rss_bytes = peak_rss_bytes();
-  r.numbers.push_back({"threads", threads});
+  finish_pipeline_result(r, pipeline, summarize(stages.of(StageId::cycle)), allocations, threads);
   r.numbers.push_back({"thermal_cycles", static_cast<double>(thermal_cycles)});
   return r;
 }

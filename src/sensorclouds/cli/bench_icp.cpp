@@ -37,15 +37,6 @@ std::vector<Eigen::Vector3f> world_points(const sim::RobotCell& cell) {
   return safety::voxel_downsample(sim::start_world_points(cell), kWorldVoxelM);
 }
 
-Eigen::Vector3d random_unit(std::mt19937_64& rng) {
-  std::normal_distribution<double> n;
-  Eigen::Vector3d v;
-  do {
-    v = {n(rng), n(rng), n(rng)};
-  } while (v.norm() < 1e-6);
-  return v.normalized();
-}
-
 // Errors of one method over the starts.
 struct Errors {
   std::vector<double> us, translation_mm, rotation_deg;
@@ -119,9 +110,9 @@ WorkloadResult icp_workload(int reps, Progress& progress, std::vector<TargetChec
   std::vector<Eigen::Isometry3d> starts;
   for (int k = 0; k < reps + 1; ++k) {  // the first is the warm-up
     Eigen::Isometry3d T = truth;
-    T.translation() += kStartOffsetM * random_unit(rng);
+    T.translation() += kStartOffsetM * sim::random_unit(rng);
     T.linear() =
-        Eigen::AngleAxisd(kStartAngleRad, random_unit(rng)).toRotationMatrix() * truth.linear();
+        Eigen::AngleAxisd(kStartAngleRad, sim::random_unit(rng)).toRotationMatrix() * truth.linear();
     starts.push_back(T);
   }
 

@@ -120,12 +120,7 @@ WorkloadResult monitor_cycle(const ScannedWorld& world, int threads, int warmup,
   r.phases.push_back({"pipeline", summarize(execute)});
   stages.append_phases(r, "pipeline: ");
   r.phases.push_back({"evaluate, decide, command", summarize(after)});
-  r.cycle_us = summarize(cycle);
-  r.phases.push_back({"cycle", r.cycle_us});
-  r.timed_allocations = allocations;
-  r.model_bytes = pipeline.model_bytes();
-  r.peak_rss_bytes = peak_rss_bytes();
-  r.numbers.push_back({"threads", threads});
+  finish_pipeline_result(r, pipeline, summarize(cycle), allocations, threads);
   r.numbers.push_back({"world_voxels", static_cast<double>(world.voxels())});
   r.numbers.push_back({"state_changes", static_cast<double>(changes)});
   r.numbers.push_back({"stop_cycles", static_cast<double>(stop_cycles)});

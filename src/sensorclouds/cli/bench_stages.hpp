@@ -3,10 +3,12 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "sensorclouds/cli/bench_report.hpp"
+#include "sensorclouds/cli/bench_stats.hpp"
 #include "sensorclouds/core/pipeline.hpp"
 
 namespace sc::cli {
@@ -41,5 +43,17 @@ class StageSamples {
  private:
   std::array<std::vector<double>, static_cast<std::size_t>(StageId::count)> us_;
 };
+
+/// What every pipeline workload ends with: the whole cycle (also as the phase "cycle"), the
+/// allocations counted in its timed cycles, the model's memory, the process's peak, the threads.
+inline void finish_pipeline_result(WorkloadResult& r, const Pipeline& p, const Summary& cycle,
+                                   std::uint64_t allocations, int threads) {
+  r.cycle_us = cycle;
+  r.phases.push_back({"cycle", cycle});
+  r.timed_allocations = allocations;
+  r.model_bytes = p.model_bytes();
+  r.peak_rss_bytes = peak_rss_bytes();
+  r.numbers.push_back({"threads", threads});
+}
 
 }  // namespace sc::cli

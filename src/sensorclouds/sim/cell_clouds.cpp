@@ -33,4 +33,13 @@ std::vector<Eigen::Vector3f> start_world_points(const RobotCell& cell) {
   return world;
 }
 
+Eigen::Vector3d random_unit(std::mt19937_64& rng) {
+  std::normal_distribution<double> n;
+  Eigen::Vector3d v;
+  do {
+    v = {n(rng), n(rng), n(rng)};
+  } while (v.norm() < 1e-6);
+  return v.normalized();
+}
+
 }  // namespace sc::sim
