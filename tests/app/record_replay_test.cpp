@@ -1,18 +1,23 @@
 // --record DIR then replay DIR reproduces the model bit for bit: every field of every active
-// voxel after every cycle, for the cell as shipped and with a device mounted on the moving arm,
-// and every persistent field of every voxel the model holds for a log-odds map.
+// voxel after every cycle, for the cell as shipped, with a device mounted on the moving arm and
+// with a recording whose frames each bring their own viewpoint, and every persistent field of
+// every voxel the model holds for a log-odds map.
 #include <fmt/core.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstring>
+#include <fstream>
+#include <map>
 
 #include "app_test_util.hpp"
+#include "pcd_recording.hpp"
 #include "sensorclouds/app/application.hpp"
 #include "sensorclouds/app/embedded_cell.hpp"
 #include "sensorclouds/app/model_snapshot.hpp"
 #include "sensorclouds/app/recorder.hpp"
 #include "sensorclouds/app/runner.hpp"
+#include "sensorclouds/app/sources.hpp"
 #include "sensorclouds/io/pcd.hpp"
 
 namespace sc::app {
@@ -142,6 +147,100 @@ aggregators:
   EXPECT_GT(last.voxels.size(), 2 * active);
   EXPECT_NE(first_difference(recorded.front(), recorded.back()), "");
   expect_replay_matches(tmp.path() / "log", recorded, persistent_snapshot);
+}
+
+// How many of the replay's cycles differ from the recorded run's.
+std::size_t replay_differences(const std::filesystem::path& dir,
+                               const std::vector<ModelSnapshot>& recorded) {
+  const auto app = load_recording(dir);
+  std::size_t i = 0, differ = 0;
+  ReplayOptions o;
+  o.fast = true;
+  o.on_cycle = [&](const Application& a, const CycleReport&) {
+    if (i < recorded.size() && !first_difference(snapshot(a.pipeline()), recorded[i]).empty())
+      ++differ;
+    ++i;
+  };
+  replay(*app, dir, o);
+  return differ;
+}
+
+TEST(RecordReplay, FramesWithTheirOwnViewpointReplayBitForBit) {
+  // A user's recording whose camera moves from file to file (each file's VIEWPOINT): the log
+  // keeps every frame's pose (poses.csv), and the replay places each frame where the run did.
+  test::TempDir tmp;
+  const sim::RobotCell cell;
+  const std::vector<sim::DepthCamera> cameras = {
+      test::recording_camera(64, 48, {2.0, 1.2, 2.8}, 208.5, 39.0),
+      test::recording_camera(64, 48, {1.5, -1.5, 2.5}, 193.6, 26.6)};
+  std::string files;
+  for (int i = 0; i < 6; ++i) {
+    const std::string name = fmt::format("f{}.pcd", i);
+    test::write_recording(tmp.path() / "rec", cell, cameras[static_cast<std::size_t>(i % 2)],
+                          {i / 30.0}, "", {name});
+    files += fmt::format("{}\"{}\"", i == 0 ? "" : ", ", (tmp.path() / "rec" / name).string());
+  }
+  const std::string yaml =
+      fmt::format(R"(grid: {{voxels: 256, resolution: 0.025, origin: [-3.21, -3.205, -0.61]}}
+devices:
+  - name: cam0
+    source: {{pcd: [{}], rate: 30}}
+    mount: viewpoint
+    inserters: [points]
+aggregators:
+  - {{module: mean, fields: [x, y, z]}}
+)",
+                  files);
+  const std::vector<ModelSnapshot> recorded = record(yaml, tmp.path() / "log");
+  ASSERT_EQ(recorded.size(), kCycles);
+  EXPECT_GT(recorded[1].voxels.size(), 500u);
+  EXPECT_NE(first_difference(recorded[0], recorded[1]), "") << "the two viewpoints see apart";
+
+  const std::map<std::string, RecordedPoses> poses = read_recorded_poses(tmp.path() / "log");
+  ASSERT_EQ(poses.count("cam0"), 1u);
+  const RecordedPoses& cam = poses.at("cam0");
+  ASSERT_EQ(cam.poses.size(), kCycles) << "one frame a cycle, the six files looping";
+  for (std::size_t i = 0; i < kCycles; ++i) {
+    // The VIEWPOINT went through a quaternion in the file: the pose within rounding.
+    EXPECT_TRUE(cam.poses[i].isApprox(cameras[i % 2].T_world_sensor, 1e-9)) << "frame " << i;
+    EXPECT_DOUBLE_EQ(cam.stamps_s[i], static_cast<double>(i) / 30.0) << "frame " << i;
+  }
+  expect_replay_matches(tmp.path() / "log", recorded);
+  const auto app = load_recording(tmp.path() / "log");
+  EXPECT_NE(app->describe().find(fmt::format("as recorded, per frame ({} poses", kCycles)),
+            std::string::npos)
+      << app->describe();
+
+  // Without the poses every frame would land at the first one's: the comparison sees it.
+  std::filesystem::remove(tmp.path() / "log" / "poses.csv");
+  EXPECT_EQ(replay_differences(tmp.path() / "log", recorded), kCycles / 2) << "the odd frames";
+}
+
+TEST(RecordReplay, ADamagedPosesFileIsNamedWithItsLine) {
+  test::TempDir tmp;
+  std::filesystem::create_directories(tmp.path());
+  const std::string header = std::string(kPosesHeader) + "\n";
+  const std::string row = "cam0,0,0.5,1,0,0,0.1,0,1,0,0.2,0,0,1,0.3\n";
+  const auto error_of = [&](const std::string& text) -> std::string {
+    std::ofstream(tmp.path() / "poses.csv", std::ios::binary) << text;
+    try {
+      read_recorded_poses(tmp.path());
+    } catch (const io::FileError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_EQ(error_of(header + row), "");
+  EXPECT_NE(error_of("device,stamp\n" + row).find("poses.csv:1"), std::string::npos);
+  EXPECT_NE(error_of(header + row + "cam0,1,0.6,1,0,0\n").find("poses.csv:3: expected 15"),
+            std::string::npos)
+      << error_of(header + row + "cam0,1,0.6,1,0,0\n");
+  EXPECT_NE(error_of(header + "cam0,0,0.5,1,0,0,nan,0,1,0,0.2,0,0,1,0.3\n").find("not a finite"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + "cam0,0,0.5,2,0,0,0,0,1,0,0,0,0,1,0\n").find("orthonormal"),
+            std::string::npos);
+  EXPECT_NE(error_of(header + row + "cam0,1,0.4,1,0,0,0,0,1,0,0,0,0,1,0\n").find("back in time"),
+            std::string::npos);
 }
 
 TEST(RecordReplay, RecordingIntoAnExistingLogIsRefused) {

@@ -15,6 +15,7 @@
 #include "sensorclouds/app/config_error.hpp"
 #include "sensorclouds/app/scan.hpp"
 #include "sensorclouds/io/pcd.hpp"
+#include "sensorclouds/io/world_file.hpp"
 #include "sensorclouds/sim/back_projection.hpp"
 #include "sensorclouds/sim/cell.hpp"
 
@@ -151,6 +152,33 @@ TEST_F(ScanIcp, AMountOff10cmAnd5DegreesIsRegisteredToTheTruePose) {
   EXPECT_LE(e.rotation_rad, 0.5 * kDeg);
   RecordProperty("registered_error", fmt::format("{:.1f} mm, {:.3f} deg", e.translation_m * 1e3,
                                                  e.rotation_rad / kDeg));
+
+  // The world file keeps the registered pose, and the monitor's camera sits there, not at the
+  // mount the file states.
+  ASSERT_EQ(r.world.poses.size(), 1u);
+  const fs::path world = *dir_ / "registered.scw";
+  io::write_world(world, r.world);
+  LoadOptions o;
+  o.empty_cell = true;
+  o.world = world;
+  const auto monitored =
+      Application::load_text(config(perturbed_mount(truth, 3), true), "scan_icp.yaml", *dir_, o);
+  const Device& cam = *monitored->devices()[0].device;
+  EXPECT_EQ(cam.T_world_sensor().matrix(), g.T_world_sensor->matrix());
+  EXPECT_FALSE(cam.moving());
+  EXPECT_THAT(monitored->describe(), HasSubstr("at the pose the scan registered by ICP"));
+
+  // A world without the camera's pose is refused for a camera marked pose: icp, by name.
+  io::WorldFile bare = r.world;
+  bare.poses.clear();
+  io::write_world(world, bare);
+  try {
+    Application::load_text(config(perturbed_mount(truth, 3), true), "scan_icp.yaml", *dir_, o);
+    ADD_FAILURE() << "a world without the registered pose loaded";
+  } catch (const ConfigError& err) {
+    EXPECT_THAT(err.what(), AllOf(HasSubstr(world.string() + ": holds no pose for device 'rgbd'"),
+                                  HasSubstr("pose: icp")));
+  }
 }
 
 TEST_F(ScanIcp, ALaserSliceAloneCannotRegisterACameraSoNoFrameIsMerged) {

@@ -6,8 +6,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <set>
 #include <tuple>
@@ -130,11 +132,80 @@ TEST_F(WorldFileTest, EachWayAFileIsWrongGetsItsOwnMessage) {
 
   const fs::path future = dir_ / "future.scw";
   fs::copy_file(p, future);
-  flip_byte(future, 9);  // the version's second byte: 1 becomes 4097
+  flip_byte(future, 9);  // the version's second byte: 2 becomes 4098
   EXPECT_EQ(error_of(future),
-            future.string() + ": version 4097 is not one this build reads (it reads 1)");
+            future.string() + ": version 4098 is not one this build reads (it reads 1 to 2)");
 
   EXPECT_NE(error_of(dir_ / "missing.scw").find("missing.scw"), std::string::npos);
+}
+
+TEST_F(WorldFileTest, RegisteredPosesRoundTripBitForBit) {
+  WorldFile w = sample(50, 6);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.rotate(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
+  T.translation() = Eigen::Vector3d(0.1, -2.5, 1.0 / 3.0);
+  w.poses = {{"cam0", T}, {"laser_front", Eigen::Isometry3d::Identity()}};
+  const fs::path p = dir_ / "world.scw";
+  write_world(p, w);
+  const WorldFile r = read_world(p);
+  ASSERT_EQ(r.poses.size(), 2u);
+  ASSERT_NE(r.pose_of("cam0"), nullptr);
+  EXPECT_EQ(r.pose_of("cam0")->T_world_sensor.matrix(), T.matrix());
+  EXPECT_EQ(r.pose_of("laser_front")->T_world_sensor.matrix(), Eigen::Matrix4d::Identity());
+  EXPECT_EQ(r.pose_of("cam1"), nullptr);
+  EXPECT_EQ(r.voxels.size(), distinct(w));
+
+  // A pose that is no pose, a nameless or a doubled device are refused on writing.
+  WorldFile bad = w;
+  bad.poses[0].T_world_sensor.matrix()(0, 3) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(write_world(dir_ / "bad.scw", bad), FileError);
+  bad = w;
+  bad.poses[1].device = "cam0";
+  EXPECT_THROW(write_world(dir_ / "bad.scw", bad), FileError);
+  bad = w;
+  bad.poses[1].device.clear();
+  EXPECT_THROW(write_world(dir_ / "bad.scw", bad), FileError);
+  EXPECT_FALSE(fs::exists(dir_ / "bad.scw"));
+
+  // A truncated pose section fails the checksum or the size, never reads short.
+  for (const std::size_t cut : {1, 4, 20, 100}) {
+    const fs::path t = dir_ / "cut.scw";
+    fs::copy_file(p, t, fs::copy_options::overwrite_existing);
+    fs::resize_file(t, fs::file_size(p) - cut);
+    EXPECT_NE(error_of(t).find("damaged"), std::string::npos) << cut << ": " << error_of(t);
+  }
+}
+
+// CRC-32 (the zlib polynomial), bit by bit: an independent check of the file's checksum.
+std::uint32_t crc32_bitwise(const std::string& bytes) {
+  std::uint32_t crc = 0xFFFFFFFFu;
+  for (const char ch : bytes) {
+    crc ^= static_cast<std::uint8_t>(ch);
+    for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+  }
+  return ~crc;
+}
+
+TEST_F(WorldFileTest, AVersionOneFileWithoutPosesIsStillRead) {
+  // Version 1 ends with the voxels: the version 2 file less its pose count, re-checksummed.
+  const WorldFile w = sample(30, 7);
+  const fs::path p = dir_ / "world.scw";
+  write_world(p, w);
+  std::ifstream in(p, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::uint32_t stored = 0;
+  std::memcpy(&stored, bytes.data() + bytes.size() - 4, 4);
+  ASSERT_EQ(crc32_bitwise(bytes.substr(0, bytes.size() - 4)), stored);
+  std::string v1 = bytes.substr(0, bytes.size() - 8);  // less the pose count and the checksum
+  const std::uint32_t one = 1;
+  std::memcpy(v1.data() + 8, &one, 4);
+  const std::uint32_t crc = crc32_bitwise(v1);
+  v1.append(reinterpret_cast<const char*>(&crc), 4);
+  const fs::path old = dir_ / "v1.scw";
+  std::ofstream(old, std::ios::binary) << v1;
+  const WorldFile r = read_world(old, Grid(GridConfig{}));
+  EXPECT_EQ(r.voxels.size(), distinct(w));
+  EXPECT_TRUE(r.poses.empty());
 }
 
 TEST_F(WorldFileTest, AVoxelOutsideTheGridIsNotWritten) {

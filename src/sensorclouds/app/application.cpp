@@ -301,7 +301,7 @@ struct Application::Loader {
   }
 
   // `mount: viewpoint`: each frame's pose is its PCD file's VIEWPOINT; one fixed pose where
-  // every file states the same. A replayed recording keeps the pose it recorded.
+  // every file states the same. A replayed recording takes the poses it recorded (poses.csv).
   void mount_by_viewpoint(const YamlValue& v, AppDevice& d) const {
     if (v.as_string() != "viewpoint") {
       v.fail(fmt::format("expected viewpoint, or a map of position, rpy_deg, quaternion, link; "
@@ -494,6 +494,15 @@ struct Application::Loader {
         d.mount = fmt::format("fixed at {}", fmt_vec(offset.translation()));
       }
     }
+    if (geometry && geometry->poses && !geometry->poses->poses.empty()) {
+      // A replayed moving device: each frame where the recorded run placed it, whatever the
+      // mount would compute now (the arm replays no motion of its own).
+      std::shared_ptr<const RecordedPoses> poses = geometry->poses;
+      dev.set_pose(poses->poses.front());
+      dev.set_pose_source([poses](double t) { return poses->at(t); });
+      d.mount = fmt::format("as recorded, per frame ({} poses, first at {})", poses->poses.size(),
+                            fmt_vec(poses->poses.front().translation()));
+    }
     d.icp = parse_pose(m, dev);
     if (d.icp) d.mount += ", registered by ICP in the scan (the mount is the first guess)";
     if (const auto w = m.find("weight")) {
@@ -604,6 +613,28 @@ struct Application::Loader {
     const SafetyConfig sc = parse_safety(*section, path);
     const safety::MonitorRobot mr = monitor_robot(rc);
 
+    // The world first: a device registered by ICP in the scan sits where the scan found it.
+    std::optional<io::WorldFile> world_file;
+    const std::filesystem::path world_path = options.world.empty() ? sc.world : options.world;
+    if (!world_path.empty()) {
+      world_file = io::read_world(world_path, app.cloud_->grid());  // FileError says why not
+      for (AppDevice& d : app.devices_) {
+        if (!d.icp) continue;
+        const io::RegisteredPose* p = world_file->pose_of(d.device->name());
+        if (p == nullptr) {
+          throw ConfigError(
+              world_path.string(),
+              fmt::format("holds no pose for device '{}', which is marked pose: icp (the scan "
+                          "that made it registered none of its frames, or the world was made "
+                          "before the scan kept poses); scan again",
+                          d.device->name()));
+        }
+        d.device->set_pose(p->T_world_sensor);
+        d.mount = fmt::format("at the pose the scan registered by ICP, {} (the world file's)",
+                              fmt_vec(p->T_world_sensor.translation()));
+      }
+    }
+
     std::vector<safety::MonitorSensor> sensors;
     for (const SafetySensorConfig& s : sc.sensors) {
       std::optional<std::size_t> index;
@@ -654,11 +685,9 @@ struct Application::Loader {
     app.monitor_frames_.resize(sensors.size());
 
     std::shared_ptr<const safety::StaticWorld> world;
-    const std::filesystem::path world_path = options.world.empty() ? sc.world : options.world;
-    if (!world_path.empty()) {
-      const Grid& grid = app.cloud_->grid();
-      const io::WorldFile file = io::read_world(world_path, grid);  // FileError says why not
-      world = std::make_shared<const safety::StaticWorld>(grid, file.voxels, sc.tolerance_m);
+    if (world_file) {
+      world = std::make_shared<const safety::StaticWorld>(app.cloud_->grid(), world_file->voxels,
+                                                          sc.tolerance_m);
     }
     try {
       app.monitor_ = std::make_unique<safety::Monitor>(sc.regions, std::move(sensors), mr,
@@ -882,6 +911,15 @@ std::map<std::string, SourceGeometry> read_log_devices(const std::filesystem::pa
     if (const auto l = d.find("laser")) g.laser = parse_laser(*l);
     g.T_world_sensor = parse_pose_matrix(d.at("pose"));
     out[d.at("name").as_string()] = std::move(g);
+  }
+  for (auto& [name, poses] : read_recorded_poses(dir)) {
+    const auto it = out.find(name);
+    if (it == out.end()) {
+      throw ConfigError(
+          (dir / "poses.csv").string(),
+          fmt::format("poses of a device '{}' that devices.yaml does not list", name));
+    }
+    it->second.poses = std::make_shared<const RecordedPoses>(std::move(poses));
   }
   return out;
 }

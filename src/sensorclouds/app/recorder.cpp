@@ -41,6 +41,9 @@ Recorder::Recorder(const std::filesystem::path& dir, const Application& app)
     : dir_(dir), log_(dir) {
   write_file(dir / "app.yaml", app.text());
   write_file(dir / "devices.yaml", log_devices_yaml(app));
+  poses_.open(dir / "poses.csv", std::ios::binary);
+  poses_ << kPosesHeader << '\n';
+  if (!poses_) throw io::FileError(dir / "poses.csv", "cannot create the file");
   cycles_.open(dir / "cycles.csv", std::ios::binary);
   cycles_ << "cycle,stamp_s,wall_s,frames\n";
   if (!cycles_) throw io::FileError(dir / "cycles.csv", "cannot create the file");
@@ -56,11 +59,13 @@ Recorder::~Recorder() {
 }
 
 void Recorder::record(const Application& app, const CycleReport& report, double wall_s) {
-  Cycle c{report.cycle(), report.stamp_s(), wall_s, {}};
+  Cycle c{report.cycle(), report.stamp_s(), wall_s, {}, {}, {}};
   for (std::size_t i = 0; i < report.devices().size(); ++i) {
     if (!report.devices()[i].took) continue;
     const Device& dev = *app.devices()[i].device;
     c.frames.push_back(logged(dev.name(), *dev.current()));
+    if (dev.moving()) c.poses.push_back(dev.pose_at(c.frames.back().stamp_s));
+    c.moving.push_back(dev.moving());
   }
   std::unique_lock lock(mutex_);
   changed_.wait(lock, [&] { return queue_.size() < kMaxQueued || error_; });
@@ -80,11 +85,22 @@ void Recorder::write_loop() {
     }
     try {
       std::string frames;
-      for (const io::LoggedFrame& f : c.frames) {
+      std::size_t pose = 0;
+      for (std::size_t i = 0; i < c.frames.size(); ++i) {
+        const io::LoggedFrame& f = c.frames[i];
         log_.write(f);
+        if (c.moving[i]) {
+          const Eigen::Matrix4d& T = c.poses[pose++].matrix();
+          std::string row = fmt::format("{},{},{:.17g}", f.device, f.sequence, f.stamp_s);
+          for (int r = 0; r < 3; ++r)
+            for (int col = 0; col < 4; ++col) row.append(fmt::format(",{:.17g}", T(r, col)));
+          poses_ << row << '\n';
+        }
         frames.append(frames.empty() ? "" : " ").append(fmt::format("{}:{}", f.device, f.sequence));
       }
       cycles_ << fmt::format("{},{:.17g},{:.17g},{}\n", c.cycle, c.stamp_s, c.wall_s, frames);
+      poses_.flush();
+      if (!poses_) throw io::FileError(dir_ / "poses.csv", "cannot write the file");
       cycles_.flush();
       if (!cycles_) throw io::FileError(dir_ / "cycles.csv", "cannot write the file");
     } catch (...) {
@@ -111,6 +127,7 @@ void Recorder::close() {
   if (writer_.joinable()) writer_.join();
   if (error_) std::rethrow_exception(error_);
   log_.close();
+  poses_.close();
   cycles_.close();
 }
 

@@ -4,6 +4,8 @@
 //   DIR/app.yaml      the application file as loaded
 //   DIR/devices.yaml  each device's kind, fields, intrinsics, laser geometry and pose
 //   DIR/index.csv     the frame log (FrameLogWriter), DIR/<device>/<sequence>.pcd
+//   DIR/poses.csv     "device,sequence,stamp_s" and the top three rows of T_world_sensor for
+//                     every frame of a moving device (a robot link, per-file viewpoints)
 //   DIR/cycles.csv    "cycle,stamp_s,wall_s,frames": per cycle the frames it took, as
 //                     "device:sequence" separated by spaces (empty when it took none)
 //
@@ -42,12 +44,14 @@ class Recorder {
     std::uint64_t cycle = 0;
     double stamp_s = 0.0, wall_s = 0.0;
     std::vector<io::LoggedFrame> frames;
+    std::vector<bool> moving;              // per frame: its device moves
+    std::vector<Eigen::Isometry3d> poses;  // per moving frame, in order
   };
   void write_loop();
 
   std::filesystem::path dir_;
   io::FrameLogWriter log_;
-  std::ofstream cycles_;
+  std::ofstream poses_, cycles_;
   std::mutex mutex_;
   std::condition_variable changed_;
   std::deque<Cycle> queue_;

@@ -144,6 +144,8 @@ ScanResult scan(Application& app, const ScanOptions& options) {
   result.world.min_corner_m = g.min_corner_m();
   result.world.frames = result.cycles;
   result.registrations = icp.results();
+  for (const ScanRegistration& reg : result.registrations)
+    if (reg.T_world_sensor) result.world.poses.push_back({reg.device, *reg.T_world_sensor});
   return result;
 }
 

@@ -3,8 +3,10 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <span>
 #include <stdexcept>
@@ -416,6 +418,66 @@ void DepthSequenceSource::publish_next(Device& device) {
 
 void DepthSequenceSource::skip_to(double t) {
   next_ = std::max(next_, first_due_at_or_after(t, rate_hz_));
+}
+
+// --- RecordedPoses ---------------------------------------------------------------------------
+
+Eigen::Isometry3d RecordedPoses::at(double stamp_s) const {
+  const auto it = std::upper_bound(stamps_s.begin(), stamps_s.end(), stamp_s);
+  const std::size_t i =
+      it == stamps_s.begin() ? 0 : static_cast<std::size_t>(it - stamps_s.begin()) - 1;
+  return poses[i];
+}
+
+std::map<std::string, RecordedPoses> read_recorded_poses(const std::filesystem::path& dir) {
+  const std::filesystem::path path = dir / "poses.csv";
+  std::map<std::string, RecordedPoses> out;
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return out;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw io::FileError(path, "cannot open the file");
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (n == 1) {
+      if (line != kPosesHeader)
+        throw io::FileError(path, n, fmt::format("expected the header {}", kPosesHeader));
+      continue;
+    }
+    if (line.empty()) continue;
+    std::vector<std::string_view> parts;
+    std::string_view rest(line);
+    for (std::size_t comma; (comma = rest.find(',')) != std::string_view::npos;) {
+      parts.push_back(rest.substr(0, comma));
+      rest.remove_prefix(comma + 1);
+    }
+    parts.push_back(rest);
+    if (parts.size() != 15) throw io::FileError(path, n, "expected 15 comma-separated values");
+    double v[13];  // stamp, then the 12 matrix entries
+    for (std::size_t i = 0; i < 13; ++i) {
+      const std::string_view text = parts[i + 2];
+      const auto [end, err] = std::from_chars(text.data(), text.data() + text.size(), v[i]);
+      if (err != std::errc{} || end != text.data() + text.size() || !std::isfinite(v[i]))
+        throw io::FileError(path, n,
+                            fmt::format("value {} is not a finite number: '{}'", i + 3, text));
+    }
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) T.matrix()(r, c) = v[1 + 4 * r + c];
+    const Eigen::Matrix3d R = T.linear();
+    if (!(R.transpose() * R).isIdentity(1e-6) || R.determinant() < 0.0)
+      throw io::FileError(path, n, "the rotation is not orthonormal");
+    RecordedPoses& p = out[std::string(parts[0])];
+    if (!p.stamps_s.empty() && v[0] <= p.stamps_s.back()) {
+      if (v[0] == p.stamps_s.back()) continue;  // a repeated frame: its pose is logged already
+      throw io::FileError(path, n,
+                          fmt::format("device '{}': stamp {} goes back in time", parts[0], v[0]));
+    }
+    p.stamps_s.push_back(v[0]);
+    p.poses.push_back(T);
+  }
+  return out;
 }
 
 // --- ReplaySource -------------------------------------------------------------------------------

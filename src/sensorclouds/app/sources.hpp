@@ -12,6 +12,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "sensorclouds/app/cell_devices.hpp"
@@ -77,6 +78,22 @@ class SimSource final : public Source {
   bool publish_prepared_ = true;  // and is to be (an injected fault may hold it back)
 };
 
+/// A moving device's pose for each frame a recording took (DIR/poses.csv, written by the
+/// recorder), so that a replay places every frame where the run placed it.
+struct RecordedPoses {
+  std::vector<double> stamps_s;  // strictly increasing
+  std::vector<Eigen::Isometry3d> poses;
+  /// The pose logged at `stamp_s`, else the last one before it (the first before them all).
+  Eigen::Isometry3d at(double stamp_s) const;
+};
+
+/// poses.csv's header: the device, the frame, then T_world_sensor's top three rows.
+inline constexpr std::string_view kPosesHeader =
+    "device,sequence,stamp_s,r00,r01,r02,tx,r10,r11,r12,ty,r20,r21,r22,tz";
+/// Reads DIR/poses.csv, by device; empty when the recording has none (no moving device, or a
+/// recording made before poses were logged). Throws io::FileError naming the file and line.
+std::map<std::string, RecordedPoses> read_recorded_poses(const std::filesystem::path& dir);
+
 /// What a file sequence or a log says about its device.
 struct SourceGeometry {
   FrameKind kind = FrameKind::points;
@@ -84,6 +101,8 @@ struct SourceGeometry {
   std::optional<PinholeIntrinsics> intrinsics;
   std::optional<LaserGeometry> laser;
   std::optional<Eigen::Isometry3d> T_world_sensor;
+  /// A log's moving device: the pose of every frame it took (replaces any mount).
+  std::shared_ptr<const RecordedPoses> poses;
 };
 
 /// Point clouds from PCD or PLY files: frame j is file j % n at j / rate (once through unless

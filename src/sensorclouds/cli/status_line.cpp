@@ -307,12 +307,12 @@ io::WorldFile scan_live(app::Application& a, app::ScanOptions options,
     const safety::PoseError moved = safety::pose_error(T, g.T_world_mount);
     fmt::print(
         "{}: pose by ICP: {} frames merged, {} rejected; registered {:.1f} mm and {:.2f} deg from "
-        "the mount (frames within {:.1f} mm RMS, fitness {:.3g} m^2):\n  mount: {{position: "
+        "the mount (frames within {:.1f} mm RMS, fitness {:.3g} m^2), kept in the world file; as a "
+        "mount:\n  mount: {{position: "
         "[{:.5f}, {:.5f}, {:.5f}], quaternion: [{:.6f}, {:.6f}, {:.6f}, {:.6f}]}}\n",
         g.device, g.merged, g.rejected, moved.translation_m * 1e3,
         moved.rotation_rad * 180.0 / std::numbers::pi, g.spread_m * 1e3, g.fitness_m2,
-        T.translation().x(),
-        T.translation().y(), T.translation().z(), q.w(), q.x(), q.y(), q.z());
+        T.translation().x(), T.translation().y(), T.translation().z(), q.w(), q.x(), q.y(), q.z());
   }
   return r.world;
 }

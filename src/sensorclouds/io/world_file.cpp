@@ -65,6 +65,12 @@ void write_all(int fd, const std::string& bytes, const std::filesystem::path& sh
 
 }  // namespace
 
+const RegisteredPose* WorldFile::pose_of(std::string_view device) const {
+  for (const RegisteredPose& p : poses)
+    if (p.device == device) return &p;
+  return nullptr;
+}
+
 void write_world(const std::filesystem::path& path, const WorldFile& world,
                  const std::function<void(std::size_t)>& on_bytes) {
   const auto n = static_cast<std::int64_t>(world.voxels_per_axis);
@@ -79,6 +85,17 @@ void write_world(const std::filesystem::path& path, const WorldFile& world,
   }
   std::sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  for (std::size_t i = 0; i < world.poses.size(); ++i) {
+    const RegisteredPose& p = world.poses[i];
+    if (p.device.empty() || p.device.size() > 255)
+      throw FileError(path, fmt::format("a registered pose's device name has {} bytes (1 to 255)",
+                                        p.device.size()));
+    if (!p.T_world_sensor.matrix().allFinite())
+      throw FileError(path, fmt::format("the registered pose of '{}' is not finite", p.device));
+    for (std::size_t j = 0; j < i; ++j)
+      if (world.poses[j].device == p.device)
+        throw FileError(path, fmt::format("two registered poses for '{}'", p.device));
+  }
 
   std::string bytes;
   bytes.reserve(kHeaderBytes + 8 * keys.size() + 4);
@@ -90,6 +107,13 @@ void write_world(const std::filesystem::path& path, const WorldFile& world,
   put<std::uint64_t>(bytes, world.frames);
   put<std::uint64_t>(bytes, keys.size());
   for (std::uint64_t k : keys) put<std::uint64_t>(bytes, k);
+  put<std::uint32_t>(bytes, static_cast<std::uint32_t>(world.poses.size()));
+  for (const RegisteredPose& p : world.poses) {
+    put<std::uint32_t>(bytes, static_cast<std::uint32_t>(p.device.size()));
+    bytes.append(p.device);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) put<double>(bytes, p.T_world_sensor.matrix()(r, c));
+  }
   put<std::uint32_t>(bytes, crc_of(bytes.data(), bytes.size()));
 
   // Beside the destination (same file system, so the rename is atomic), then renamed over it.
@@ -131,8 +155,8 @@ WorldFile read_world(const std::filesystem::path& path, const std::optional<Grid
                                       kHeaderBytes + 4));
   std::size_t at = sizeof(kMagic);
   const auto version = get<std::uint32_t>(bytes, at);
-  if (version != kWorldFileVersion) {
-    throw FileError(path, fmt::format("version {} is not one this build reads (it reads {})",
+  if (version != 1 && version != kWorldFileVersion) {
+    throw FileError(path, fmt::format("version {} is not one this build reads (it reads 1 to {})",
                                       version, kWorldFileVersion));
   }
   WorldFile w;
@@ -141,11 +165,16 @@ WorldFile read_world(const std::filesystem::path& path, const std::optional<Grid
   for (int i = 0; i < 3; ++i) w.min_corner_m[i] = get<double>(bytes, at);
   w.frames = get<std::uint64_t>(bytes, at);
   const auto count = get<std::uint64_t>(bytes, at);
-  const std::uint64_t body = (bytes.size() - kHeaderBytes - 4) / 8;
-  if (count != body || (bytes.size() - kHeaderBytes - 4) % 8 != 0) {
+  // Version 1 ends with the voxels; version 2 has at least the pose count after them.
+  const std::size_t payload = bytes.size() - kHeaderBytes - 4;
+  const std::size_t voxel_bytes =
+      version == 1 ? payload : payload - std::min<std::size_t>(4, payload);
+  const bool sized = version == 1 ? payload % 8 == 0 && count == payload / 8
+                                  : payload >= 4 && count <= voxel_bytes / 8;
+  if (!sized) {
     throw FileError(path, fmt::format("truncated or damaged: the header says {} voxels, the file "
                                       "holds {} bytes of them",
-                                      count, bytes.size() - kHeaderBytes - 4));
+                                      count, voxel_bytes));
   }
   std::size_t crc_at = bytes.size() - 4;
   const auto stored = get<std::uint32_t>(bytes, crc_at);
@@ -178,6 +207,38 @@ WorldFile read_world(const std::filesystem::path& path, const std::optional<Grid
     w.voxels.push_back({static_cast<std::int32_t>(k % un), static_cast<std::int32_t>(k / un % un),
                         static_cast<std::int32_t>(k / (un * un))});
   }
+  if (version == 1) return w;
+  const std::size_t end = bytes.size() - 4;  // the checksum
+  const auto need = [&](std::size_t n_bytes, const char* what) {
+    if (end - at < n_bytes)
+      throw FileError(path, fmt::format("truncated or damaged: {} runs past the end", what));
+  };
+  need(4, "the pose count");
+  const auto poses = get<std::uint32_t>(bytes, at);
+  for (std::uint32_t i = 0; i < poses; ++i) {
+    need(4, "a registered pose");
+    const auto length = get<std::uint32_t>(bytes, at);
+    if (length == 0 || length > 255)
+      throw FileError(path,
+                      fmt::format("damaged: registered pose {} has a name of {} bytes", i, length));
+    need(length + 12 * 8, "a registered pose");
+    RegisteredPose p;
+    p.device.assign(bytes.data() + at, length);
+    at += length;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) p.T_world_sensor.matrix()(r, c) = get<double>(bytes, at);
+    const Eigen::Matrix3d R = p.T_world_sensor.linear();
+    if (!p.T_world_sensor.matrix().allFinite() || !(R.transpose() * R).isIdentity(1e-6) ||
+        R.determinant() < 0.0)
+      throw FileError(path, fmt::format("damaged: the registered pose of '{}' is not a rigid "
+                                        "transform",
+                                        p.device));
+    if (w.pose_of(p.device) != nullptr)
+      throw FileError(path, fmt::format("damaged: two registered poses for '{}'", p.device));
+    w.poses.push_back(std::move(p));
+  }
+  if (at != end)
+    throw FileError(path, fmt::format("damaged: {} bytes after the last pose", end - at));
   return w;
 }
 

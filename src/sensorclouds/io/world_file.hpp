@@ -1,14 +1,18 @@
-// Static world files (.scw): the voxels of a scanned static world and the grid they belong to.
+// Static world files (.scw): the voxels of a scanned static world, the grid they belong to, and
+// the poses the scan registered by ICP for the devices marked `pose: icp`.
 //
 // Layout, little-endian:
 //   "SCWORLD\0"                 8 bytes
-//   version                     u32 (1)
+//   version                     u32 (2; version 1 files, without the poses, are read too)
 //   voxels per axis n           i32
 //   resolution                  f64, metres
 //   minimum corner              3 x f64, metres
 //   frames merged               u64
 //   voxel count                 u64
 //   voxels                      count x u64, x + n (y + n z), strictly ascending
+//   pose count                  u32 (version 2)
+//   poses                       per pose: name length u32, the name (1 to 255 bytes), then
+//                               T_world_sensor's top three rows, 12 x f64, row by row
 //   CRC-32 of all of the above  u32
 //
 // Writing is atomic: the file is written beside its destination, flushed to disk and renamed
@@ -17,11 +21,13 @@
 // truncated, or made for another grid.
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "sensorclouds/core/grid.hpp"
@@ -29,7 +35,13 @@
 
 namespace sc::io {
 
-inline constexpr std::uint32_t kWorldFileVersion = 1;
+inline constexpr std::uint32_t kWorldFileVersion = 2;
+
+/// A device's pose as the scan registered it.
+struct RegisteredPose {
+  std::string device;
+  Eigen::Isometry3d T_world_sensor = Eigen::Isometry3d::Identity();
+};
 
 struct WorldFile {
   int voxels_per_axis = 0;
@@ -37,6 +49,9 @@ struct WorldFile {
   Eigen::Vector3d min_corner_m = Eigen::Vector3d::Zero();
   std::uint64_t frames = 0;
   std::vector<VoxelIndex> voxels;  // any order on writing; ascending on reading
+  std::vector<RegisteredPose> poses;  // distinct device names
+  /// The registered pose of `device`, or null.
+  const RegisteredPose* pose_of(std::string_view device) const;
 };
 
 /// Throws FileError (cannot write, or a voxel outside the grid). `on_bytes`, when set, is called
