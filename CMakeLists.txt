@@ -18,6 +18,15 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(SC_NATIVE "Compile our own code with -march=native (never the PCL-facing benchmarks)" ON)
 option(SC_BUILD_TESTS "Build the tests" ON)
 option(SC_BUILD_BENCH "Build the benchmarks" ON)
+# The tests and the bench compare us with PCL and OctoMap; where the tests are built, a missing
+# peer fails the configure instead of leaving its comparisons out. OFF leaves them out (with a
+# warning), e.g. to build the library on a machine without them.
+if(SC_BUILD_TESTS)
+  set(sc_peers_default ON)
+else()
+  set(sc_peers_default OFF)
+endif()
+option(SC_REQUIRE_PEERS "Fail the configure when PCL or OctoMap is missing" ${sc_peers_default})
 set(SC_SANITIZE "" CACHE STRING "Sanitizers for our code, e.g. address,undefined or thread; empty for none")
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -57,6 +57,14 @@ double brute_median(const std::vector<double>& s) {
                     : 0.5 * (brute_kth(s, n / 2) + brute_kth(s, n / 2 + 1));
 }
 
+// The peers the README promises are in the bench: a build configured to require them (the
+// default wherever the tests are built) that lacks one fails here, not silently in a skip.
+TEST(BenchPeers, TheBuildComparesWithPclAndOctoMap) {
+  if (!SC_PEERS_REQUIRED) GTEST_SKIP() << "configured with SC_REQUIRE_PEERS=OFF";
+  EXPECT_TRUE(bench_has_pcl());
+  EXPECT_TRUE(bench_has_octomap());
+}
+
 TEST(BenchStats, PercentilesMatchBruteForceOnRandomSamples) {
   std::mt19937 rng(7);
   for (int trial = 0; trial < 200; ++trial) {

@@ -1,9 +1,8 @@
-// OccupancyRays + LogOddsOccupancy against an analytic case, a brute-force segment/voxel
-// intersection, and OctoMap's insertPointCloud on the same points.
+// OccupancyRays + LogOddsOccupancy against an analytic case and a brute-force segment/voxel
+// intersection (the comparison with OctoMap is occupancy_octomap_test.cpp).
 #include "sensorclouds/modules/occupancy_rays.hpp"
 
 #include <gtest/gtest.h>
-#include <octomap/octomap.h>
 
 #include <cmath>
 #include <map>
@@ -186,61 +185,6 @@ TEST_P(FreeVoxels, AreExactlyThoseTheSegmentCrosses) {
 
 INSTANTIATE_TEST_SUITE_P(GridWideAndPerBlock, FreeVoxels,
                          testing::Values(std::tuple{20, 1}, std::tuple{20, 2}, std::tuple{600, 1}));
-
-class AgainstOctoMap : public testing::TestWithParam<int> {};
-
-TEST_P(AgainstOctoMap, OccupiedAndFreeVoxelsAgreeOnTheBenchCloud) {
-  const sc::sim::BenchCloud bench = sc::sim::make_bench_cloud(6000, 3);
-  const double r = 0.025;
-  Rig rig(bench.T_world_sensor, 256, r, sc::Origin::center(), 1 << 21, GetParam());
-  Cloud c;
-  c.x = bench.x;
-  c.y = bench.y;
-  c.z = bench.z;
-  rig.sensor.submit(c.frame());
-  rig.cloud.execute_pipeline();
-  const auto ours = rig.touched();
-
-  octomap::OcTree tree(r);
-  octomap::Pointcloud pc;
-  const Eigen::Isometry3f T = bench.T_world_sensor.cast<float>();
-  for (std::size_t i = 0; i < bench.size(); ++i) {
-    const Eigen::Vector3f p = T * Eigen::Vector3f(bench.x[i], bench.y[i], bench.z[i]);
-    pc.push_back(p.x(), p.y(), p.z());
-  }
-  const Eigen::Vector3d o = bench.T_world_sensor.translation();
-  tree.insertPointCloud(pc, octomap::point3d(static_cast<float>(o.x()), static_cast<float>(o.y()),
-                                             static_cast<float>(o.z())));
-  // OctoMap keys are floor(x / r) + 32768; our centred 256^3 grid starts at -128 r.
-  std::size_t both = 0, agree = 0, only_octomap = 0;
-  // A pruned leaf stands for a cube of 2^(16 - depth) voxels per edge, from its index key on.
-  for (auto it = tree.begin_leafs(); it != tree.end_leafs(); ++it) {
-    const octomap::OcTreeKey key = it.getIndexKey();
-    const int edge = 1 << (16 - it.getDepth());
-    const bool occupied = tree.isNodeOccupied(*it);
-    for (int dx = 0; dx < edge; ++dx)
-      for (int dy = 0; dy < edge; ++dy)
-        for (int dz = 0; dz < edge; ++dz) {
-          const Key k{key[0] - 32768 + 128 + dx, key[1] - 32768 + 128 + dy,
-                      key[2] - 32768 + 128 + dz};
-          const auto f = ours.find(k);
-          if (f == ours.end()) {
-            ++only_octomap;
-            continue;
-          }
-          ++both;
-          agree += (f->second > 0.0f) == occupied;
-        }
-  }
-  const double agreement = static_cast<double>(agree) / static_cast<double>(both);
-  std::printf("voxels classified by both: %zu, agreement %.4f %%, OctoMap only: %zu, ours: %zu\n",
-              both, 100.0 * agreement, only_octomap, ours.size());
-  EXPECT_GT(both, 100000u);
-  EXPECT_GE(agreement, 0.995);
-  EXPECT_LE(static_cast<double>(only_octomap), 0.005 * static_cast<double>(both));
-  EXPECT_LE(static_cast<double>(ours.size() - both), 0.005 * static_cast<double>(both));
-}
-INSTANTIATE_TEST_SUITE_P(Threads, AgainstOctoMap, testing::Values(1, 2));
 
 // Rays that end in space the frame's earlier rays cleared: a subset of the exact rays' voxels,
 // each with the exact value, nearly all of them; the same voxels every cycle and every run.
