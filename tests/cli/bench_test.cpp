@@ -1,5 +1,9 @@
 // Tests of `sensorclouds bench`'s logic: no timings are asserted.
 #include <gtest/gtest.h>
+#include <oneapi/tbb/cache_aligned_allocator.h>
+#include <oneapi/tbb/tbb_allocator.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -140,6 +144,50 @@ TEST(AllocCounter, CatchesAControlThatAllocates) {
   worker.join();
   delete static_cast<int*>(g_sink);
   EXPECT_EQ(threaded, 1u);
+}
+
+// Allocators that bypass malloc: oneTBB's (libtbbmalloc serves a 1 MiB block from memory it
+// mapped itself, or from its cache), and a plain anonymous mapping.
+TEST(AllocCounter, SeesTbbsAllocatorsAndTheKernelsMemoryCalls) {
+  if (!alloc_counter_active()) GTEST_SKIP() << "sanitizer build: the counter is compiled out";
+  tbb::cache_aligned_allocator<char> cache_aligned;
+  for (int round = 0; round < 3; ++round) {
+    alloc_counter_start();
+    char* block = cache_aligned.allocate(std::size_t{1} << 20);
+    g_sink = block;
+    const std::uint64_t n = alloc_counter_stop();
+    if (round == 0) {
+      EXPECT_GE(n, 1u);  // the first also loads libtbbmalloc and maps its memory
+    } else {
+      EXPECT_EQ(n, 1u) << "round " << round;  // from tbbmalloc's cache: only the entry point
+    }
+    cache_aligned.deallocate(block, std::size_t{1} << 20);
+  }
+  tbb::tbb_allocator<double> plain;
+  alloc_counter_start();
+  double* d = plain.allocate(1000);
+  g_sink = d;
+  EXPECT_EQ(alloc_counter_stop(), 1u);
+  plain.deallocate(d, 1000);
+
+  alloc_counter_start();
+  void* m = ::mmap(nullptr, std::size_t{1} << 20, PROT_READ | PROT_WRITE,
+                   MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  const std::uint64_t mapped = alloc_counter_stop();
+  ASSERT_NE(m, MAP_FAILED);
+  static_cast<char*>(m)[4096] = 1;  // the mapping really works
+  alloc_counter_start();
+  void* grown = ::mremap(m, std::size_t{1} << 20, std::size_t{2} << 20, MREMAP_MAYMOVE);
+  const std::uint64_t remapped = alloc_counter_stop();
+  ASSERT_NE(grown, MAP_FAILED);
+  EXPECT_EQ(static_cast<char*>(grown)[4096], 1);
+  ::munmap(grown, std::size_t{2} << 20);
+  EXPECT_EQ(mapped, 1u);
+  EXPECT_EQ(remapped, 1u);
+  alloc_counter_start();
+  void* top = ::sbrk(0);  // asks, grows nothing
+  EXPECT_EQ(alloc_counter_stop(), 0u);
+  EXPECT_NE(top, reinterpret_cast<void*>(-1));
 }
 
 TEST(AllocCounter, CountsNothingWithoutAllocation) {

@@ -17,11 +17,13 @@
 #include "sensorclouds/modules/extremum.hpp"
 #include "sensorclouds/modules/log_odds.hpp"
 #include "sensorclouds/modules/mean.hpp"
+#include "sensorclouds/modules/occupancy_rays.hpp"
 #include "sensorclouds/modules/points_inserter.hpp"
 #include "sensorclouds/modules/range_filter.hpp"
 
 // The allocation counter (src/sensorclouds/cli/alloc_counter.hpp) replaces every allocation
-// path of the process: the C++ operators and the C allocator.
+// path of the process: the C++ operators, the C allocator, mmap/mremap/sbrk and oneTBB's
+// allocators.
 namespace sc {
 namespace {
 
@@ -91,6 +93,74 @@ TEST(AllocationCounter, CountsAllocations) {
   std::free(g_sink);
   delete v;
   EXPECT_GE(allocations, 3u);
+}
+
+// A 1024^3 grid (the hashed block index), OccupancyRays casting a ray per point into a log-odds
+// map: 20 cycles counted over every allocation path, the kernel's and oneTBB's included.
+TEST_P(NoAllocation, TheHashedIndexAndTheRaysAllocateNothing) {
+  test::XyzFrame a = make_cloud(3), b = make_cloud(4);
+  Device camera("camera", xyz_fields(),
+                Eigen::Isometry3d(Eigen::Translation3d(0.0, 0.0, 2.0)));
+  camera.register_inserter(OccupancyRays{});
+  SensorCloud cloud(1024, 0.01, Origin::center(),
+                    PipelineOptions{.block_capacity = 65536, .active_capacity = 1 << 21,
+                                    .threads = GetParam()});
+  cloud.add_devices(camera).register_aggregator<LogOddsOccupancy>({"occupancy"});
+  cloud.build_pipeline();
+  ASSERT_FALSE(cloud.pipeline().store().has_direct_index()) << "a grid past 256^3 is hashed";
+  const PointFrame fa = a.frame(), fb = b.frame();
+  camera.reserve_frames(std::max(fa.count, fb.count));
+  const auto cycle = [&](std::uint64_t i) {
+    PointFrame f = (i % 2 == 0) ? fa : fb;
+    f.sequence = i;
+    camera.submit(f);
+    cloud.execute_pipeline();
+  };
+  cycle(0);
+  cycle(1);
+  cli::alloc_counter_start();
+  for (std::uint64_t i = 2; i < 22; ++i) cycle(i);
+  EXPECT_EQ(cli::alloc_counter_stop(), 0u);
+  // The rays cleared far more voxels than the points hit.
+  EXPECT_GT(cloud.pipeline().active_voxels(), 200000u);
+}
+
+// Blocks handed back to a pool too small for both of two clouds in turn (reclaim, a model
+// without persistent fields): every cycle reclaims, and allocates nothing.
+TEST_P(NoAllocation, ThePoolsReclaimAllocatesNothing) {
+  const auto patch = [](float x0) {
+    test::XyzFrame f;
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(0.0f, 1.2f);
+    for (int i = 0; i < 5000; ++i) f.add(x0 + u(rng), u(rng) - 0.6f, 0.0125f);
+    return f;
+  };
+  test::XyzFrame a = patch(-2.5f), b = patch(1.3f);
+  Device camera("camera", xyz_fields());
+  camera.register_inserter<PointsInserter>();
+  SensorCloud cloud(256, 0.025, Origin::center(),
+                    PipelineOptions{.block_capacity = 200, .active_capacity = 65536,
+                                    .threads = GetParam()});
+  cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z"});
+  cloud.build_pipeline();
+  const PointFrame fa = a.frame(), fb = b.frame();
+  camera.reserve_frames(fa.count);
+  const auto cycle = [&](std::uint64_t i) {
+    PointFrame f = (i % 2 == 0) ? fa : fb;
+    f.sequence = i;
+    camera.submit(f);
+    cloud.execute_pipeline();
+  };
+  cycle(0);
+  cycle(1);
+  const std::uint64_t reclaims = cloud.pipeline().store().reclaims();
+  const std::size_t voxels = cloud.pipeline().active_voxels();
+  cli::alloc_counter_start();
+  for (std::uint64_t i = 2; i < 102; ++i) cycle(i);
+  EXPECT_EQ(cli::alloc_counter_stop(), 0u);
+  EXPECT_GE(cloud.pipeline().store().reclaims() - reclaims, 100u) << "every cycle reclaimed";
+  EXPECT_EQ(cloud.pipeline().active_voxels(), voxels) << "and lost no voxel for it";
+  EXPECT_GT(voxels, 1500u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Threads, NoAllocation, ::testing::Values(1, 2));

@@ -13,7 +13,7 @@ target_link_libraries(sc_cli_lib PUBLIC sc_core sc_io sc_sim sc_tools sc_app CLI
 # their own allocator, so there it only keeps its interface (and counts nothing).
 add_library(sc_alloc_counter OBJECT alloc_counter.cpp)
 target_include_directories(sc_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(sc_alloc_counter PRIVATE sc_flags)
+target_link_libraries(sc_alloc_counter PRIVATE sc_flags PUBLIC TBB::tbb)
 if(SC_SANITIZE)
   target_compile_definitions(sc_alloc_counter PRIVATE SC_ALLOC_COUNTER_REPLACE=0)
 else()

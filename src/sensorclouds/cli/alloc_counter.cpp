@@ -3,8 +3,20 @@
 #include <atomic>
 #include <cerrno>
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
+
+#if SC_ALLOC_COUNTER_REPLACE
+#include <dlfcn.h>
+#include <sys/mman.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <cstdarg>
+#include <oneapi/tbb/cache_aligned_allocator.h>
+#include <oneapi/tbb/tbb_allocator.h>
+#endif
 
 namespace sc::cli {
 namespace {
@@ -46,6 +58,66 @@ std::uint64_t alloc_counter_count() {
 }  // namespace sc::cli
 
 #if SC_ALLOC_COUNTER_REPLACE
+// Memory straight from the kernel: oneTBB's scalable allocator (libtbbmalloc) and any other
+// allocator of its own maps its memory with mmap (or grows the heap with sbrk), bypassing
+// malloc. The calls reach these through the dynamic linker, so they are counted too (glibc's
+// malloc maps through its internal entry points: counted once, as the malloc).
+extern "C" {
+void* __sbrk(std::intptr_t);
+
+void* mmap(void* addr, std::size_t length, int prot, int flags, int fd, off_t offset) {
+  sc::cli::detail::count_allocation();
+  return reinterpret_cast<void*>(::syscall(SYS_mmap, addr, length, prot, flags, fd, offset));
+}
+void* mmap64(void* addr, std::size_t length, int prot, int flags, int fd, off_t offset) {
+  return mmap(addr, length, prot, flags, fd, offset);
+}
+void* mremap(void* old, std::size_t old_size, std::size_t new_size, int flags, ...) {
+  sc::cli::detail::count_allocation();
+  void* fixed = nullptr;
+  if ((flags & MREMAP_FIXED) != 0) {
+    std::va_list args;
+    va_start(args, flags);
+    fixed = va_arg(args, void*);
+    va_end(args);
+  }
+  return reinterpret_cast<void*>(::syscall(SYS_mremap, old, old_size, new_size, flags, fixed));
+}
+void* sbrk(std::intptr_t increment) {
+  if (increment > 0) sc::cli::detail::count_allocation();
+  return __sbrk(increment);
+}
+}
+
+// oneTBB's allocators (tbb::cache_aligned_allocator, tbb::tbb_allocator, and the library's
+// own uses through its headers) hand out memory from libtbbmalloc, which caches what it maps:
+// an allocation there may reach neither malloc nor mmap. Their entry points are counted here
+// and passed on to the library's own.
+namespace {
+template <class F>
+F next_symbol(const char* name) {
+  return reinterpret_cast<F>(::dlsym(RTLD_NEXT, name));
+}
+using AllocateFn = void* (*)(std::size_t);
+const AllocateFn g_tbb_cache_aligned_allocate =
+    next_symbol<AllocateFn>("_ZN3tbb6detail2r122cache_aligned_allocateEm");
+const AllocateFn g_tbb_allocate_memory =
+    next_symbol<AllocateFn>("_ZN3tbb6detail2r115allocate_memoryEm");
+}  // namespace
+
+namespace tbb::detail::r1 {
+void* cache_aligned_allocate(std::size_t size) {
+  sc::cli::detail::count_allocation();
+  if (g_tbb_cache_aligned_allocate == nullptr) throw std::bad_alloc();
+  return g_tbb_cache_aligned_allocate(size);
+}
+void* allocate_memory(std::size_t size) {
+  sc::cli::detail::count_allocation();
+  if (g_tbb_allocate_memory == nullptr) throw std::bad_alloc();
+  return g_tbb_allocate_memory(size);
+}
+}  // namespace tbb::detail::r1
+
 // glibc lets a program replace malloc and friends; the originals stay reachable as __libc_*.
 extern "C" {
 void* __libc_malloc(std::size_t);

@@ -1,8 +1,11 @@
 // Counts heap allocations while enabled, for checking that a timed real-time cycle allocates
-// nothing. Linking alloc_counter.cpp into an executable replaces the C++ allocation operators and
-// the C allocator (malloc, calloc, realloc, posix_memalign, aligned_alloc) of the whole process
-// with counting versions; counting is off until enabled, and costs one relaxed load per
-// allocation while off. Every thread's allocations count.
+// nothing. Linking alloc_counter.cpp into an executable replaces, for the whole process, the
+// C++ allocation operators, the C allocator (malloc, calloc, realloc, posix_memalign,
+// aligned_alloc, memalign), the kernel's memory calls that other allocators use (mmap, mremap,
+// sbrk; oneTBB's scalable allocator maps its memory so) and oneTBB's allocation entry points
+// (tbb::cache_aligned_allocator, tbb::tbb_allocator: they draw on libtbbmalloc's caches, which
+// need neither malloc nor mmap) with counting versions; counting is off until enabled, and costs
+// one relaxed load per allocation while off. Every thread's allocations count.
 #pragma once
 
 #include <cstdint>

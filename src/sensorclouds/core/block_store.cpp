@@ -260,6 +260,7 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
 }
 
 void BlockStore::reclaim() {
+  ++reclaims_;
   for (std::size_t i = live_count_; i-- > 0;) {
     if (active_mask_[live_[i]] == 0) release(live_[i]);
   }

@@ -145,6 +145,8 @@ class BlockStore {
   /// Whether make_room(blocks) would hand blocks back to the pool (invalidating the numbers of
   /// blocks found but not yet touched this cycle).
   bool needs_room(std::size_t blocks) const { return free_count_ < blocks && !has_persistent_; }
+  /// How often make_room() handed blocks back to the pool, since the build.
+  std::uint64_t reclaims() const { return reclaims_; }
   /// The block at those coordinates, or kNone (never allocates; safe to call from several
   /// threads while nothing allocates).
   std::uint32_t find(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
@@ -527,6 +529,7 @@ class BlockStore {
   StoreCapacity capacity_;
   bool has_persistent_ = false;
   std::size_t reserved_bytes_ = 0;
+  std::uint64_t reclaims_ = 0;
 
   // Persistent columns, per block.
   std::vector<std::size_t> block_offset_;
