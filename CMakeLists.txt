@@ -30,6 +30,8 @@ option(SC_REQUIRE_PEERS "Fail the configure when PCL or OctoMap is missing" ${sc
 set(SC_SANITIZE "" CACHE STRING "Sanitizers for our code, e.g. address,undefined or thread; empty for none")
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+# oneTBB: its allocators are counted by the allocation counter (src/sensorclouds/cli/alloc_counter.*).
 find_package(TBB REQUIRED)
 
 # Flags for our own targets: warnings are errors, nothing leaks to users of the targets.

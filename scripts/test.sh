@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: install, build, run every test through CTest, then the real-time core's
 # and the file readers' tests again under AddressSanitizer and UndefinedBehaviorSanitizer, and
-# the frame hand-off between threads under ThreadSanitizer.
+# the frame hand-off between threads and the thread pool under ThreadSanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
@@ -23,6 +23,8 @@ done
 
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSC_SANITIZE=thread \
   -DSC_NATIVE=OFF -DSC_BUILD_BENCH=OFF >/dev/null
-cmake --build build-tsan --parallel "$(nproc)" --target sc_frame_buffer_test
-echo "== sc_frame_buffer_test (thread)"
-TSAN_OPTIONS=halt_on_error=1 build-tsan/bin/sc_frame_buffer_test --gtest_brief=1
+cmake --build build-tsan --parallel "$(nproc)" --target sc_frame_buffer_test sc_executor_test
+for t in sc_frame_buffer_test sc_executor_test; do
+  echo "== $t (thread)"
+  TSAN_OPTIONS=halt_on_error=1 build-tsan/bin/"$t" --gtest_brief=1
+done

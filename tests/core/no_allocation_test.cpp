@@ -83,6 +83,27 @@ TEST_P(NoAllocation, HundredCyclesAfterWarmUpAllocateNothing) {
 
 void* volatile g_sink = nullptr;  // keeps the compiler from eliding the control's allocations
 
+// The executor's parallel loops themselves: a thousand jobs on 2 and 3 threads, counted.
+TEST(ExecutorAllocation, AThousandParallelLoopsAllocateNothing) {
+  for (const int threads : {2, 3}) {
+    Executor ex(threads);
+    std::vector<std::atomic<std::uint32_t>> sums(static_cast<std::size_t>(threads));
+    const auto job = [&] {
+      ex.parallel_for(10000, 64, [&](std::size_t b, std::size_t e) {
+        sums[static_cast<std::size_t>(ex.thread_index())].fetch_add(
+            static_cast<std::uint32_t>(e - b), std::memory_order_relaxed);
+      });
+    };
+    job();
+    cli::alloc_counter_start();
+    for (int i = 0; i < 1000; ++i) job();
+    EXPECT_EQ(cli::alloc_counter_stop(), 0u) << threads << " threads";
+    std::uint64_t total = 0;
+    for (const auto& s : sums) total += s.load();
+    EXPECT_EQ(total, 1001u * 10000u);
+  }
+}
+
 // The counter is live in this binary, so the zeros above are not vacuous.
 TEST(AllocationCounter, CountsAllocations) {
   cli::alloc_counter_start();

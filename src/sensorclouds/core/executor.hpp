@@ -1,22 +1,30 @@
 // The thread pool a pipeline runs on: passed in, so tests choose the thread count.
+//
+// A fork-join pool of its own, because a cycle must not allocate: oneTBB's parallel_for takes
+// each of its tasks from a per-thread pool that grows, through libtbbmalloc, whenever a thread
+// runs short (tasks freed on another thread return to their owner later), which the allocation
+// counter caught under load. Here the workers are started once; a parallel_for publishes one
+// job (a function pointer, its context, the range), every thread claims chunks of `grain`
+// indices with one compare-and-swap each, and the caller takes part and waits for the last
+// chunk. Nothing is allocated after construction. Between jobs a worker spins for a few tens
+// of microseconds (a cycle's parallel loops follow each other closely), then sleeps on a futex.
 #pragma once
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
-
+#include <atomic>
 #include <cstddef>
+#include <cstdint>
 #include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
 
 namespace sc {
 
 class Executor {
  public:
-  /// threads == 1 runs everything on the calling thread; otherwise a oneTBB arena of that size.
-  ///
-  /// The arena starts here, not at the first parallel call: the scheduler sizes itself, and
-  /// starts its workers, with the affinity the constructing thread has now (a caller that later
-  /// pins itself to one core would otherwise get workers pinned there too, or none at all).
+  /// threads == 1 runs everything on the calling thread; otherwise threads - 1 workers start
+  /// here, with the affinity the constructing thread has now (a caller that later pins itself
+  /// to one core keeps its workers where they were).
   explicit Executor(int threads = 1);
   ~Executor();
   Executor(const Executor&) = delete;
@@ -24,41 +32,42 @@ class Executor {
 
   int threads() const { return threads_; }
 
-  /// Keeps the arena's worker threads off one CPU, for a caller that runs there beside threads
-  /// it shares that CPU with (a negative cpu: on any of the CPUs the executor started with).
-  /// Each worker is placed before this returns if it joins within 20 ms, else at its next
-  /// parallel call. Linux only, and best effort: nothing happens where no other CPU is
-  /// allowed, or the system refuses.
+  /// Keeps the workers off one CPU, for a caller that runs there beside threads it shares that
+  /// CPU with (a negative cpu: back on every CPU the executor started with). Linux only, and
+  /// best effort: nothing happens where no other CPU is allowed, or the system refuses.
   void keep_workers_off(int cpu);
-  /// The calling thread's number in [0, threads()) inside parallel_for.
-  int thread_index() const {
-    if (threads_ == 1) return 0;
-    const int i = tbb::this_task_arena::current_thread_index();
-    return i < 0 ? 0 : i;
-  }
+  /// The calling thread's number in [0, threads()) inside parallel_for: 0 for the caller,
+  /// 1 .. threads() - 1 for the workers.
+  int thread_index() const { return threads_ == 1 || tls_owner != this ? 0 : tls_index; }
 
-  /// Runs f(begin, end) over [0, n) in ranges of at least `grain`. Each index is visited once;
-  /// callers keep results independent of how ranges are split.
+  /// Runs f(begin, end) over [0, n) in ranges of `grain` indices (the last one shorter). Each
+  /// index is visited once; callers keep results independent of which thread runs which range.
+  /// A call from inside one of this executor's ranges runs on the calling thread alone.
   template <class F>
   void parallel_for(std::size_t n, std::size_t grain, const F& f) {
-    if (threads_ == 1 || n <= grain) {
+    if (grain == 0) grain = 1;
+    if (threads_ == 1 || n <= grain || tls_busy == this) {
       if (n > 0) f(std::size_t{0}, n);
       return;
     }
-    arena_->execute([&] {
-      tbb::parallel_for(
-          tbb::blocked_range<std::size_t>(0, n, grain),
-          [&](const tbb::blocked_range<std::size_t>& r) { f(r.begin(), r.end()); },
-          tbb::simple_partitioner{});
-    });
+    run(n, grain, &call<F>, &f);
   }
 
  private:
-  class WorkerPlacement;
+  using Fn = void (*)(const void*, std::size_t, std::size_t);
+  template <class F>
+  static void call(const void* f, std::size_t begin, std::size_t end) {
+    (*static_cast<const F*>(f))(begin, end);
+  }
+  void run(std::size_t n, std::size_t grain, Fn fn, const void* ctx);
+  class Pool;
+
+  static thread_local const Executor* tls_owner;  // the executor whose worker this thread is
+  static thread_local int tls_index;
+  static thread_local const Executor* tls_busy;  // inside a range of this executor
 
   int threads_;
-  std::unique_ptr<tbb::task_arena> arena_;
-  std::unique_ptr<WorkerPlacement> placement_;
+  std::unique_ptr<Pool> pool_;
 };
 
 }  // namespace sc
