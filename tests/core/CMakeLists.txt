@@ -1,6 +1,7 @@
-sc_add_test(sc_build_errors_test SOURCES build_errors_test.cpp LIBS sc_core)
+sc_add_test(sc_build_errors_test SOURCES build_errors_test.cpp field_cast_test.cpp LIBS sc_core)
 
-# Compile-fail tests: a kernel touching a field outside its contract must not compile. Each case
+# Compile-fail tests: a kernel touching a field outside its contract, or writing a value of
+# another type than the field's, must not compile. Each case
 # compiles one file with the compiler alone and passes only on the contract's static_assert;
 # case 0 (the same file, no violation) must compile, so the cases cannot pass by accident.
 set(_cf_src ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/contract_violation.cpp)
@@ -14,12 +15,19 @@ foreach(case 1 2 3 4 5)
   set_tests_properties(contract.violation_${case}_does_not_compile PROPERTIES
                        PASS_REGULAR_EXPRESSION "not declared as a (model input|model output|data input) in the module's contract")
 endforeach()
+# A write whose value is not of the field's type: no silent conversion.
+foreach(case 6 7 8)
+  add_test(NAME contract.write_of_another_type_${case}_does_not_compile
+           COMMAND ${CMAKE_CXX_COMPILER} ${_cf_flags} -DSC_VIOLATION=${case} ${_cf_src} COMMAND_EXPAND_LISTS)
+  set_tests_properties(contract.write_of_another_type_${case}_does_not_compile PROPERTIES
+                       PASS_REGULAR_EXPRESSION "the value's type is not the field's type in the module's contract")
+endforeach()
 # It replaces malloc to count allocations, which a sanitizer's allocator forbids.
 if(NOT SC_SANITIZE)
   sc_add_test(sc_no_allocation_test SOURCES no_allocation_test.cpp LIBS sc_app sc_alloc_counter)
 endif()
 sc_add_test(sc_aggregator_reference_test SOURCES aggregator_reference_test.cpp LIBS sc_core)
-sc_add_test(sc_model_memory_test SOURCES model_memory_test.cpp LIBS sc_core)
+sc_add_test(sc_model_memory_test SOURCES model_memory_test.cpp LIBS sc_core sc_alloc_counter)
 sc_add_test(sc_frame_buffer_test SOURCES frame_buffer_test.cpp LIBS sc_core)
 sc_add_test(sc_executor_test SOURCES executor_test.cpp LIBS sc_core)
 sc_add_test(sc_ray_lanes_test SOURCES ray_lanes_test.cpp LIBS sc_core)

@@ -4,9 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <utility>
 
 #include "fixtures/test_modules.hpp"
+#include "sensorclouds/cli/alloc_counter.hpp"
 #include "sensorclouds/core/block_store.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
 #include "sensorclouds/modules/log_odds.hpp"
@@ -27,6 +30,10 @@ test::XyzFrame plane(int side, float resolution_m) {
   }
   return f;
 }
+
+// What a build allocates beside the model: its nodes, names and plans (measured: 164 to 181
+// KiB whatever the model's size).
+constexpr std::int64_t kBookkeeping = 256 * 1024;
 
 struct App {
   Device camera{"camera", xyz_fields()};
@@ -54,6 +61,46 @@ TEST(ModelMemory, DoesNotGrowWithTheCubeOfTheGrid) {
   large.cloud.execute_pipeline();
   EXPECT_EQ(large.cloud.pipeline().active_voxels(), 10000u);
   EXPECT_EQ(large.cloud.pipeline().inserter_stats()[0].cycle.dropped(), 0u);
+}
+
+// What the report says the model holds is what the build really allocated: the live bytes the
+// allocation counter saw during the build (the heap's usable sizes and the mappings, less what
+// was released) against model_bytes(), for direct and hashed indexes, persistent and frame
+// fields, small and large pools. The build's own bookkeeping (nodes, names, plans) is the
+// small rest.
+TEST(ModelMemory, TheReportIsWhatTheBuildAllocates) {
+  if (!cli::alloc_counter_active()) GTEST_SKIP() << "sanitizer build: the counter is compiled out";
+  struct Case {
+    int n;
+    double r;
+    std::size_t blocks, active;
+    bool log_odds;
+  };
+  for (const Case& k : {Case{256, 0.025, 4096, 32768, false}, Case{256, 0.025, 65536, 1 << 20, true},
+                        Case{4096, 0.01, 16384, 262144, false},
+                        Case{1024, 0.01, 100000, 500000, true}}) {
+    Device camera{"camera", xyz_fields()};
+    camera.register_inserter<PointsInserter>();
+    SensorCloud cloud(GridConfig{k.n, k.r, Origin::center()},
+                      {.block_capacity = k.blocks, .active_capacity = k.active});
+    cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z"});
+    if (k.log_odds) {
+      camera.register_inserter(HitsInserter{});
+      cloud.register_aggregator<LogOddsOccupancy>({"occupancy"});
+    }
+    cli::alloc_counter_start();
+    cloud.build_pipeline();
+    const std::int64_t live = cli::alloc_counter_bytes();
+    cli::alloc_counter_stop();
+    const auto reported = static_cast<std::int64_t>(cloud.pipeline().model_bytes());
+    const std::string what = std::to_string(k.n) + "^3, " + std::to_string(k.blocks) +
+                             " blocks, " + std::to_string(k.active) + " voxels";
+    std::printf("%s: reported %lld B, allocated %lld B\n", what.c_str(),
+                static_cast<long long>(reported), static_cast<long long>(live));
+    EXPECT_GE(live, reported) << what << ": the report claims more than the build holds";
+    EXPECT_LE(live - reported, kBookkeeping)
+        << what << ": the build holds more than the report says";
+  }
 }
 
 TEST(ModelMemory, ABlockCostsFewBytesWhateverItsVoxels) {

@@ -22,6 +22,10 @@ void alloc_counter_start();
 std::uint64_t alloc_counter_stop();
 /// The allocations counted since the last start (counting or not).
 std::uint64_t alloc_counter_count();
+/// Bytes allocated less bytes released while counting, since the last start: the allocator's
+/// usable sizes of the C and C++ heaps, and the lengths of mappings (mmap, mremap, munmap).
+/// oneTBB's allocations are counted (alloc_counter_count) but not sized.
+std::int64_t alloc_counter_bytes();
 
 /// Counts the allocations of one scope: `AllocCount c; cycle(); c.stop() == 0`.
 class AllocCount {

@@ -134,4 +134,46 @@ constexpr T no_value() {
   }
 }
 
+/// The one way to write a value of another type into a field (a kernel's write<>() takes only
+/// the field's own type): defined for every input. Into an integer field, a floating value is
+/// truncated toward zero and clamped to the field's range, NaN becomes 0; an integer or bool
+/// is clamped. Into a floating field, a value beyond its range becomes an infinity of the same
+/// sign; NaN stays NaN.
+template <FieldValue T, class V>
+  requires(std::is_arithmetic_v<T> && std::is_arithmetic_v<V>)
+constexpr T field_cast(V v) {
+  if constexpr (std::is_same_v<T, V>) {
+    return v;
+  } else if constexpr (std::is_floating_point_v<T>) {
+    if constexpr (std::is_floating_point_v<V> && sizeof(V) > sizeof(T)) {
+      constexpr V max = static_cast<V>(std::numeric_limits<T>::max());
+      if (v > max) return std::numeric_limits<T>::infinity();
+      if (v < -max) return -std::numeric_limits<T>::infinity();
+    }
+    return static_cast<T>(v);
+  } else if constexpr (std::is_floating_point_v<V>) {
+    if (!(v == v)) return T{0};  // NaN
+    // The range's ends as V: exact for the field types' limits (powers of two less one are
+    // rounded up, hence >=).
+    constexpr V hi = static_cast<V>(std::numeric_limits<T>::max());
+    constexpr V lo = static_cast<V>(std::numeric_limits<T>::min());
+    if (v >= hi) return std::numeric_limits<T>::max();
+    if (v <= lo) return std::numeric_limits<T>::min();
+    return static_cast<T>(v);
+  } else if constexpr (std::is_same_v<V, bool>) {
+    return v ? T{1} : T{0};
+  } else {
+    using Wide = std::conditional_t<std::is_signed_v<V> || std::is_signed_v<T>, std::int64_t,
+                                    std::uint64_t>;
+    const auto w = static_cast<Wide>(v);
+    if (std::is_signed_v<V> && !std::is_signed_v<T> && v < 0) return T{0};
+    if (w > static_cast<Wide>(std::numeric_limits<T>::max())) return std::numeric_limits<T>::max();
+    if constexpr (std::is_signed_v<T>) {
+      if (w < static_cast<Wide>(std::numeric_limits<T>::min()))
+        return std::numeric_limits<T>::min();
+    }
+    return static_cast<T>(v);
+  }
+}
+
 }  // namespace sc

@@ -49,9 +49,12 @@ class VoxelView {
     static_assert(i < C::size,
                   "write<>(): field not declared as a model output in the module's contract");
     using T = typename C::template slot_type<i>;
+    static_assert(std::is_same_v<V, T>,
+                  "write<>(): the value's type is not the field's type in the module's contract; "
+                  "convert it explicitly (sc::field_cast<T>(v) is defined for every value)");
     const bool frame = kDense || (frame_slots_ >> i & 1u) != 0;
     if (!kDense && frame && !active_) return;
-    const T v = static_cast<T>(value);
+    const T v = value;
     std::memcpy(columns_[i] + (frame ? id_ : local_) * sizeof(T), &v, sizeof(T));
   }
 
@@ -166,6 +169,9 @@ class PointOutput {
     static_assert(i < C::size,
                   "write<>(): field not declared as a model output in the module's contract");
     using T = typename C::template slot_type<i>;
+    static_assert(std::is_same_v<V, T>,
+                  "write<>(): the value's type is not the field's type in the module's contract; "
+                  "convert it explicitly (sc::field_cast<T>(v) is defined for every value)");
     if constexpr (std::is_same_v<T, Vec3f>) {
       const Vec3f v = value;
       float* f = static_cast<float*>(columns_[i]) + 3 * index_;
@@ -173,7 +179,7 @@ class PointOutput {
       f[1] = v.y;
       f[2] = v.z;
     } else {
-      static_cast<T*>(columns_[i])[index_] = static_cast<T>(value);
+      static_cast<T*>(columns_[i])[index_] = value;
     }
   }
 

@@ -25,7 +25,13 @@ struct Filter {
 #else
     const float x = v.template read<"temperature">();
 #endif
-    v.template write<"human">(x > 36.0f);
+#if SC_VIOLATION == 6
+    v.template write<"human">(x * 0.01);  // a double into a u8 field
+#elif SC_VIOLATION == 7
+    v.template write<"human">(x > 36.0f);  // a bool into a u8 field
+#else
+    v.template write<"human">(sc::field_cast<std::uint8_t>(x > 36.0f));
+#endif
   }
 };
 
@@ -42,6 +48,8 @@ struct Inserter {
     out.place({in.template read<"x">(), y, 0.0f});
 #if SC_VIOLATION == 5
     out.template write<"z">(y);  // a model output the contract does not declare
+#elif SC_VIOLATION == 8
+    out.template write<"x">(1);  // an int into an f32 field
 #else
     out.template write<"x">(in.template read<"x">());
 #endif
