@@ -21,6 +21,17 @@ for t in "${sanitized[@]}"; do
   build-asan/bin/"$t" --gtest_brief=1
 done
 
+# The core's vector paths (AVX-512 where this CPU has it) under the same sanitizers: the build
+# above is portable (SC_NATIVE=OFF), so its SIMD-against-scalar tests compare scalar paths.
+native=(sc_ray_lanes_test sc_block_store_test sc_projection_visibility_test)
+cmake -S . -B build-asan-native -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DSC_SANITIZE=address,undefined -DSC_NATIVE=ON -DSC_BUILD_BENCH=OFF >/dev/null
+cmake --build build-asan-native --parallel "$(nproc)" --target "${native[@]}"
+for t in "${native[@]}"; do
+  echo "== $t (address, undefined, native)"
+  build-asan-native/bin/"$t" --gtest_brief=1
+done
+
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSC_SANITIZE=thread \
   -DSC_NATIVE=OFF -DSC_BUILD_BENCH=OFF >/dev/null
 cmake --build build-tsan --parallel "$(nproc)" --target sc_frame_buffer_test sc_executor_test

@@ -15,6 +15,21 @@ foreach(case 1 2 3 4 5)
   set_tests_properties(contract.violation_${case}_does_not_compile PROPERTIES
                        PASS_REGULAR_EXPRESSION "not declared as a (model input|model output|data input) in the module's contract")
 endforeach()
+# Module members the framework never calls (a misspelled hook is found by name, so it would be
+# ignored): none in the repository's modules, and each one in the check's own fixture.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME modules.have_only_known_members
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check_modules.py
+                 --skip ${CMAKE_CURRENT_SOURCE_DIR}/module_check
+                 ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/examples ${PROJECT_SOURCE_DIR}/tests)
+set_tests_properties(modules.have_only_known_members PROPERTIES
+                     PASS_REGULAR_EXPRESSION "[1-9][0-9]* modules, 0 unknown module members")
+add_test(NAME modules.a_misspelled_hook_is_reported
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check_modules.py
+                 ${CMAKE_CURRENT_SOURCE_DIR}/module_check/misspelled_hooks.hpp)
+set_tests_properties(modules.a_misspelled_hook_is_reported PROPERTIES PASS_REGULAR_EXPRESSION
+  "scope_.*\n.*begin_cylce.*\n.*extra_read'.*\n.*persistant.*\n.*finalise.*\n.*2 modules, 5 unknown")
+
 # A write whose value is not of the field's type: no silent conversion.
 foreach(case 6 7 8)
   add_test(NAME contract.write_of_another_type_${case}_does_not_compile

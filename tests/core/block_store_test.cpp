@@ -87,7 +87,18 @@ void run(std::size_t active_capacity, std::uint64_t seed, sc::NumberLayout layou
 // Every test of the numbering runs on both layouts of the numbers.
 class BlockStoreNumbers : public ::testing::TestWithParam<sc::NumberLayout> {};
 
+// Which paths the comparisons below ran: this build's vector paths against the scalar
+// touch()/touch_bits(), or the scalar paths of both (a build without AVX-512).
+void record_paths() {
+  ::testing::Test::RecordProperty(
+      "compared", sc::BlockStore::vector_paths()
+                      ? "touch_all and touch_word with AVX-512 against touch and touch_bits"
+                      : "touch_all and touch_word (scalar: no AVX-512 in this build) against "
+                        "touch and touch_bits");
+}
+
 TEST_P(BlockStoreNumbers, TouchWordNumbersVoxelsAsTouchBitsDoes) {
+  record_paths();
   run(1 << 16, 1, GetParam());
 }
 
@@ -150,6 +161,7 @@ void run_groups(bool with_drops, std::uint64_t seed, sc::NumberLayout layout) {
 }
 
 TEST_P(BlockStoreNumbers, TouchAllNumbersPointsAsTouchDoes) {
+  record_paths();
   run_groups(false, 3, GetParam());
 }
 

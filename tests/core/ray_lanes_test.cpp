@@ -71,8 +71,11 @@ std::size_t count(const std::vector<std::uint64_t>& bits) {
 }
 
 TEST(RayLanes, EightAtATimeMarkTheVoxelsOneAtATimeDoes) {
-  std::printf("walk_rays: %s\n",
-              sc::walk_rays_uses_lanes() ? "eight rays at a time (AVX-512)" : "one ray at a time");
+  // Without AVX-512 the lane walk is the scalar walk: comparing it with itself proves nothing,
+  // so the test says so instead (the native builds of scripts/test.sh run it).
+  if (!sc::walk_rays_uses_lanes())
+    GTEST_SKIP() << "this build has no AVX-512 ray lanes: nothing to compare the scalar walk with";
+  RecordProperty("compared", "eight rays at a time (AVX-512) against one ray at a time");
   // Many batches, a log drained many times, rays that start or end outside the grid, and
   // grids whose size is not a multiple of the block edge.
   for (const int n : {64, 61}) {

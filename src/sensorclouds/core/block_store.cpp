@@ -259,6 +259,14 @@ BlockStore::BlockStore(const Grid& grid, std::vector<ColumnSpec> columns,
                     (direct_ids_ ? direct_bytes : hashed_bytes);
 }
 
+bool BlockStore::vector_paths() {
+#if defined(__AVX512F__) && defined(__AVX512CD__) && defined(__AVX512VL__)
+  return true;
+#else
+  return false;
+#endif
+}
+
 void BlockStore::reclaim() {
   ++reclaims_;
   for (std::size_t i = live_count_; i-- > 0;) {

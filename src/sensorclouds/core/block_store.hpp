@@ -145,6 +145,10 @@ class BlockStore {
   /// Whether make_room(blocks) would hand blocks back to the pool (invalidating the numbers of
   /// blocks found but not yet touched this cycle).
   bool needs_room(std::size_t blocks) const { return free_count_ < blocks && !has_persistent_; }
+  /// Which of the numbering's vector paths this build compiled: touch_all's pairs and
+  /// touch_word with AVX-512 (F, CD, VL), else their scalar paths only (for tests to say which
+  /// paths they compared).
+  static bool vector_paths();
   /// How often make_room() handed blocks back to the pool, since the build.
   std::uint64_t reclaims() const { return reclaims_; }
   /// The block at those coordinates, or kNone (never allocates; safe to call from several
