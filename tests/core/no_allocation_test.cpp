@@ -42,6 +42,25 @@ test::XyzFrame make_cloud(unsigned seed) {
 
 class NoAllocation : public ::testing::TestWithParam<int> {};
 
+// Cycles of one device's pipeline on two frames in turn (so that blocks come and go).
+struct Alternating {
+  Device& camera;
+  SensorCloud& cloud;
+  PointFrame a, b;
+  void cycle(std::uint64_t i) {
+    PointFrame f = (i % 2 == 0) ? a : b;
+    f.sequence = i;
+    camera.submit(f);
+    cloud.execute_pipeline();
+  }
+  /// The allocations of cycles [from, to).
+  std::uint64_t allocations(std::uint64_t from, std::uint64_t to) {
+    cli::alloc_counter_start();
+    for (std::uint64_t i = from; i < to; ++i) cycle(i);
+    return cli::alloc_counter_stop();
+  }
+};
+
 TEST_P(NoAllocation, HundredCyclesAfterWarmUpAllocateNothing) {
   test::XyzFrame a = make_cloud(1), b = make_cloud(2);
   Device camera("camera", xyz_fields()), laser("laser", xyz_fields());
@@ -129,19 +148,11 @@ TEST_P(NoAllocation, TheHashedIndexAndTheRaysAllocateNothing) {
   cloud.add_devices(camera).register_aggregator<LogOddsOccupancy>({"occupancy"});
   cloud.build_pipeline();
   ASSERT_FALSE(cloud.pipeline().store().has_direct_index()) << "a grid past 256^3 is hashed";
-  const PointFrame fa = a.frame(), fb = b.frame();
-  camera.reserve_frames(std::max(fa.count, fb.count));
-  const auto cycle = [&](std::uint64_t i) {
-    PointFrame f = (i % 2 == 0) ? fa : fb;
-    f.sequence = i;
-    camera.submit(f);
-    cloud.execute_pipeline();
-  };
-  cycle(0);
-  cycle(1);
-  cli::alloc_counter_start();
-  for (std::uint64_t i = 2; i < 22; ++i) cycle(i);
-  EXPECT_EQ(cli::alloc_counter_stop(), 0u);
+  Alternating run{camera, cloud, a.frame(), b.frame()};
+  camera.reserve_frames(std::max(run.a.count, run.b.count));
+  run.cycle(0);
+  run.cycle(1);
+  EXPECT_EQ(run.allocations(2, 22), 0u);
   // The rays cleared far more voxels than the points hit.
   EXPECT_GT(cloud.pipeline().active_voxels(), 200000u);
 }
@@ -164,21 +175,13 @@ TEST_P(NoAllocation, ThePoolsReclaimAllocatesNothing) {
                                     .threads = GetParam()});
   cloud.add_devices(camera).register_aggregator<Mean>({"x", "y", "z"});
   cloud.build_pipeline();
-  const PointFrame fa = a.frame(), fb = b.frame();
-  camera.reserve_frames(fa.count);
-  const auto cycle = [&](std::uint64_t i) {
-    PointFrame f = (i % 2 == 0) ? fa : fb;
-    f.sequence = i;
-    camera.submit(f);
-    cloud.execute_pipeline();
-  };
-  cycle(0);
-  cycle(1);
+  Alternating run{camera, cloud, a.frame(), b.frame()};
+  camera.reserve_frames(run.a.count);
+  run.cycle(0);
+  run.cycle(1);
   const std::uint64_t reclaims = cloud.pipeline().store().reclaims();
   const std::size_t voxels = cloud.pipeline().active_voxels();
-  cli::alloc_counter_start();
-  for (std::uint64_t i = 2; i < 102; ++i) cycle(i);
-  EXPECT_EQ(cli::alloc_counter_stop(), 0u);
+  EXPECT_EQ(run.allocations(2, 102), 0u);
   EXPECT_GE(cloud.pipeline().store().reclaims() - reclaims, 100u) << "every cycle reclaimed";
   EXPECT_EQ(cloud.pipeline().active_voxels(), voxels) << "and lost no voxel for it";
   EXPECT_GT(voxels, 1500u);

@@ -2,10 +2,10 @@
 // voxels, the thermal camera's image is projected onto them, and the ThermalFilter flags skin.
 // Checked against the simulator's ground truth over 300 cycles (10 s at 30 Hz).
 //
-// A voxel counts as seen by a geometric sensor when it holds at least kMinPoints points in the
-// cycle: the depth noise (1.5e-3 z^2, about 2 cm at the person) scatters a few points into
-// voxels off the surface, and the filter ignores those. The figures over every voxel, however
-// few points it holds, are printed too.
+// Precision is counted against the skin's surface and recall over every skin voxel the thermal
+// camera and a geometric sensor both see, however few points it holds; the depth noise
+// (1.5e-3 z^2, about 2 cm at the person) scatters points into voxels off the surface, which the
+// filter's min_points gate ignores, so recall over the voxels past the gate is printed too.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -21,6 +21,12 @@
 namespace {
 
 constexpr std::uint32_t kMinPoints = 8;
+// Measured over seeds 7, 8, 9: precision 96.16 to 96.93 %, recall 11.30 to 11.47 % (85.48 to
+// 86.47 % of the skin voxels past the gate). The gate trades recall for precision: most skin
+// voxels the two sensors see hold fewer than 8 points.
+constexpr double kMinPrecision = 0.96;
+constexpr double kMinRecall = 0.11;
+constexpr double kMinGatedRecall = 0.85;
 
 double segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
                         const Eigen::Vector3d& b) {
@@ -47,9 +53,17 @@ Nearest nearest_part(const sc::sim::RobotCell& cell, const std::vector<sc::sim::
   return best;
 }
 
-TEST(CellFusion, TheThermalFilterFindsThePersonsSkinAndLittleElse) {
+struct Fusion {
+  std::size_t thermal_cycles = 0, flagged = 0, flagged_on_skin = 0, flagged_on_person = 0;
+  std::size_t skin = 0, skin_flagged = 0;              // every skin voxel both kinds of sensor see
+  std::size_t skin_gated = 0, skin_gated_flagged = 0;  // of those, the ones past min_points
+};
+
+// One 10 s run of the cell (sensor noise from `seed`) with the thermal filter, against the
+// simulator's ground truth at each thermal frame.
+Fusion run_cell(std::uint64_t seed) {
   const sc::sim::RobotCell cell;
-  sc::app::CellDevices devices(cell, 7);
+  sc::app::CellDevices devices(cell, seed);
   sc::app::register_default_inserters(devices);
   sc::SensorCloud cloud(256, 0.025, sc::Origin::center(),
                         sc::PipelineOptions{.block_capacity = 16384, .active_capacity = 262144});
@@ -65,9 +79,7 @@ TEST(CellFusion, TheThermalFilterFindsThePersonsSkinAndLittleElse) {
 
   // 10 s from shortly before the person reaches the robot: walking in, standing, turning away.
   const double t0 = cell.person().arrive_s() - 4.0;
-  std::size_t thermal_cycles = 0, flagged = 0, flagged_on_person = 0;
-  std::size_t skin_seen = 0, skin_flagged = 0, person_seen = 0, person_flagged = 0;
-  std::size_t skin_any = 0, skin_any_flagged = 0;
+  Fusion f;
   double last_thermal = -1.0;
   for (int k = 0; k < 300; ++k) {
     const double t = t0 + k / 30.0;
@@ -76,53 +88,64 @@ TEST(CellFusion, TheThermalFilterFindsThePersonsSkinAndLittleElse) {
     const auto& counts =
         static_cast<const sc::ProjectionNode&>(*devices.thermal().projections()[0]).counts();
     if (counts.frames == 0) continue;
-    ++thermal_cycles;
+    ++f.thermal_cycles;
     const double t_thermal = devices.thermal().current()->stamp_s;
-    ASSERT_GT(t_thermal, last_thermal);
+    EXPECT_GT(t_thermal, last_thermal);
     last_thermal = t_thermal;
     const double t_geometry = devices.rgbd().current()->stamp_s;
     const auto parts = cell.person_capsules(t_geometry);
     p.for_each_active([&](sc::VoxelIndex v) {
+      // Every active voxel holds points of a geometric sensor this cycle (the thermal camera
+      // inserts none): "seen by a geometric sensor".
       const Eigen::Vector3d m(*p.value<float>("x", v), *p.value<float>("y", v),
                               *p.value<float>("z", v));
       const bool human = *p.value<std::uint8_t>("human", v) != 0;
       const Nearest n = nearest_part(cell, parts, m);
+      const bool on_surface = std::abs(n.distance) <= r;  // within a voxel of the body's surface
       if (human) {
-        ++flagged;
-        flagged_on_person += n.distance <= r;
+        ++f.flagged;
+        f.flagged_on_person += n.distance <= r;
+        f.flagged_on_skin += on_surface && n.skin;
       }
-      if (n.distance > 0.5 * r || !cell.visible_from_thermal(m, t_thermal, 2 * r)) return;
-      if (n.skin) {
-        ++skin_any;
-        skin_any_flagged += human;
-      }
+      if (!n.skin || std::abs(n.distance) > 0.5 * r ||
+          !cell.visible_from_thermal(m, t_thermal, 2 * r))
+        return;
+      ++f.skin;
+      f.skin_flagged += human;
       if (*p.value<std::uint32_t>("points", v) >= kMinPoints) {
-        ++person_seen;
-        person_flagged += human;
-        if (n.skin) {
-          ++skin_seen;
-          skin_flagged += human;
-        }
+        ++f.skin_gated;
+        f.skin_gated_flagged += human;
       }
     });
   }
-  ASSERT_GE(thermal_cycles, 80u);
-  ASSERT_GT(flagged, 500u);
-  ASSERT_GT(skin_seen, 1000u);
-  const double precision = static_cast<double>(flagged_on_person) / static_cast<double>(flagged);
-  const double recall = static_cast<double>(skin_flagged) / static_cast<double>(skin_seen);
-  std::printf(
-      "300 cycles, %zu with a thermal image\n"
-      "flagged human: %zu voxels, %.2f %% within one voxel of the person's body\n"
-      "person's skin seen by the thermal camera and a geometric sensor: %zu voxels, %.2f %% "
-      "flagged\n"
-      "(all of the person's surface seen by both, clothing included: %zu voxels, %.2f %% "
-      "flagged;\n skin voxels with any number of points: %zu, %.2f %% flagged)\n",
-      thermal_cycles, flagged, 100.0 * precision, skin_seen, 100.0 * recall, person_seen,
-      100.0 * static_cast<double>(person_flagged) / static_cast<double>(person_seen), skin_any,
-      100.0 * static_cast<double>(skin_any_flagged) / static_cast<double>(skin_any));
-  EXPECT_GE(precision, 0.95);
-  EXPECT_GE(recall, 0.85);
+  return f;
+}
+
+double ratio(std::size_t a, std::size_t b) { return static_cast<double>(a) / static_cast<double>(b); }
+
+// Precision against the skin surface (a flagged voxel counts only within one voxel of a skin
+// part: the body's interior and its clothing count against it), recall over every skin voxel
+// that the thermal camera and a geometric sensor both see, whatever its point count, over
+// several noise seeds. The thresholds are the measured worst seed, rounded down.
+TEST(CellFusion, TheThermalFilterFindsThePersonsSkinAndLittleElse) {
+  for (const std::uint64_t seed : {7u, 8u, 9u}) {
+    const Fusion f = run_cell(seed);
+    ASSERT_GE(f.thermal_cycles, 80u);
+    ASSERT_GT(f.flagged, 500u);
+    ASSERT_GT(f.skin, 5000u);
+    const double precision = ratio(f.flagged_on_skin, f.flagged);
+    const double recall = ratio(f.skin_flagged, f.skin);
+    std::printf(
+        "seed %llu: %zu thermal cycles; flagged %zu voxels: %.2f %% on the skin's surface, "
+        "%.2f %% within a voxel of the body; skin seen by the thermal camera and a geometric "
+        "sensor: %zu voxels, %.2f %% flagged (of the %zu past min_points %u: %.2f %%)\n",
+        static_cast<unsigned long long>(seed), f.thermal_cycles, f.flagged, 100.0 * precision,
+        100.0 * ratio(f.flagged_on_person, f.flagged), f.skin, 100.0 * recall, f.skin_gated,
+        kMinPoints, 100.0 * ratio(f.skin_gated_flagged, f.skin_gated));
+    EXPECT_GE(precision, kMinPrecision) << "seed " << seed;
+    EXPECT_GE(recall, kMinRecall) << "seed " << seed;
+    EXPECT_GE(ratio(f.skin_gated_flagged, f.skin_gated), kMinGatedRecall) << "seed " << seed;
+  }
 }
 
 }  // namespace
