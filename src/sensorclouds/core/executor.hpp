@@ -4,10 +4,11 @@
 // each of its tasks from a per-thread pool that grows, through libtbbmalloc, whenever a thread
 // runs short (tasks freed on another thread return to their owner later), which the allocation
 // counter caught under load. Here the workers are started once; a parallel_for publishes one
-// job (a function pointer, its context, the range), every thread claims chunks of `grain`
-// indices with one compare-and-swap each, and the caller takes part and waits for the last
-// chunk. Nothing is allocated after construction. Between jobs a worker spins for a few tens
-// of microseconds (a cycle's parallel loops follow each other closely), then sleeps on a futex.
+// job (a function pointer, its context, the range), split into one contiguous part per thread;
+// every thread claims chunks of `grain` indices from its own part (one compare-and-swap each,
+// on a cache line of its own), then from the others', and the caller takes part and waits for
+// the last chunk. Nothing is allocated after construction. Between jobs a worker spins for up
+// to 1 ms (a cycle's parallel loops follow each other closely), then sleeps on a futex.
 #pragma once
 
 #include <atomic>
@@ -40,8 +41,9 @@ class Executor {
   /// 1 .. threads() - 1 for the workers.
   int thread_index() const { return threads_ == 1 || tls_owner != this ? 0 : tls_index; }
 
-  /// Runs f(begin, end) over [0, n) in ranges of `grain` indices (the last one shorter). Each
-  /// index is visited once; callers keep results independent of which thread runs which range.
+  /// Runs f(begin, end) over [0, n) in ranges of `grain` indices (the last one shorter), or as
+  /// one range on one thread or when n <= grain. Each index is visited once; callers keep
+  /// results independent of how the range is split and which thread runs which part.
   /// A call from inside one of this executor's ranges runs on the calling thread alone.
   template <class F>
   void parallel_for(std::size_t n, std::size_t grain, const F& f) {
