@@ -59,13 +59,13 @@ Recorder::~Recorder() {
 }
 
 void Recorder::record(const Application& app, const CycleReport& report, double wall_s) {
-  Cycle c{report.cycle(), report.stamp_s(), wall_s, {}, {}, {}};
+  Cycle c{report.cycle(), report.stamp_s(), wall_s, {}, {}};
   for (std::size_t i = 0; i < report.devices().size(); ++i) {
     if (!report.devices()[i].took) continue;
     const Device& dev = *app.devices()[i].device;
     c.frames.push_back(logged(dev.name(), *dev.current()));
-    if (dev.moving()) c.poses.push_back(dev.pose_at(c.frames.back().stamp_s));
-    c.moving.push_back(dev.moving());
+    c.poses.push_back(dev.moving() ? std::optional(dev.pose_at(c.frames.back().stamp_s))
+                                   : std::nullopt);
   }
   std::unique_lock lock(mutex_);
   changed_.wait(lock, [&] { return queue_.size() < kMaxQueued || error_; });
@@ -85,12 +85,11 @@ void Recorder::write_loop() {
     }
     try {
       std::string frames;
-      std::size_t pose = 0;
       for (std::size_t i = 0; i < c.frames.size(); ++i) {
         const io::LoggedFrame& f = c.frames[i];
         log_.write(f);
-        if (c.moving[i]) {
-          const Eigen::Matrix4d& T = c.poses[pose++].matrix();
+        if (c.poses[i]) {
+          const Eigen::Matrix4d& T = c.poses[i]->matrix();
           std::string row = fmt::format("{},{},{:.17g}", f.device, f.sequence, f.stamp_s);
           for (int r = 0; r < 3; ++r)
             for (int col = 0; col < 4; ++col) row.append(fmt::format(",{:.17g}", T(r, col)));

@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "sensorclouds/app/cycle_report.hpp"
@@ -44,8 +45,7 @@ class Recorder {
     std::uint64_t cycle = 0;
     double stamp_s = 0.0, wall_s = 0.0;
     std::vector<io::LoggedFrame> frames;
-    std::vector<bool> moving;              // per frame: its device moves
-    std::vector<Eigen::Isometry3d> poses;  // per moving frame, in order
+    std::vector<std::optional<Eigen::Isometry3d>> poses;  // per frame, where its device moves
   };
   void write_loop();
 

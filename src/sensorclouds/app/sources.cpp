@@ -14,6 +14,7 @@
 #include "sensorclouds/io/depth_images.hpp"
 #include "sensorclouds/io/pcd.hpp"
 #include "sensorclouds/io/ply.hpp"
+#include "sensorclouds/io/world_file.hpp"
 
 namespace sc::app {
 namespace {
@@ -465,9 +466,7 @@ std::map<std::string, RecordedPoses> read_recorded_poses(const std::filesystem::
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) T.matrix()(r, c) = v[1 + 4 * r + c];
-    const Eigen::Matrix3d R = T.linear();
-    if (!(R.transpose() * R).isIdentity(1e-6) || R.determinant() < 0.0)
-      throw io::FileError(path, n, "the rotation is not orthonormal");
+    if (!io::is_rigid(T)) throw io::FileError(path, n, "the rotation is not orthonormal");
     RecordedPoses& p = out[std::string(parts[0])];
     if (!p.stamps_s.empty() && v[0] <= p.stamps_s.back()) {
       if (v[0] == p.stamps_s.back()) continue;  // a repeated frame: its pose is logged already

@@ -65,6 +65,11 @@ void write_all(int fd, const std::string& bytes, const std::filesystem::path& sh
 
 }  // namespace
 
+bool is_rigid(const Eigen::Isometry3d& T) {
+  const Eigen::Matrix3d R = T.linear();
+  return T.matrix().allFinite() && (R.transpose() * R).isIdentity(1e-6) && R.determinant() > 0.0;
+}
+
 const RegisteredPose* WorldFile::pose_of(std::string_view device) const {
   for (const RegisteredPose& p : poses)
     if (p.device == device) return &p;
@@ -227,9 +232,7 @@ WorldFile read_world(const std::filesystem::path& path, const std::optional<Grid
     at += length;
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) p.T_world_sensor.matrix()(r, c) = get<double>(bytes, at);
-    const Eigen::Matrix3d R = p.T_world_sensor.linear();
-    if (!p.T_world_sensor.matrix().allFinite() || !(R.transpose() * R).isIdentity(1e-6) ||
-        R.determinant() < 0.0)
+    if (!is_rigid(p.T_world_sensor))
       throw FileError(path, fmt::format("damaged: the registered pose of '{}' is not a rigid "
                                         "transform",
                                         p.device));

@@ -54,6 +54,10 @@ struct WorldFile {
   const RegisteredPose* pose_of(std::string_view device) const;
 };
 
+/// Whether a pose read from a file is one: finite, its rotation orthonormal (to 1e-6) and
+/// proper.
+bool is_rigid(const Eigen::Isometry3d& T);
+
 /// Throws FileError (cannot write, or a voxel outside the grid). `on_bytes`, when set, is called
 /// after each chunk with the bytes written so far (progress, and tests that crash mid-write).
 void write_world(const std::filesystem::path& path, const WorldFile& world,
