@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs SensorClouds' build and test dependencies from Debian 12's packages.
+# Installs SensorClouds' build and test dependencies from Debian 12's packages (--tests: also
+# what only the tests need).
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
@@ -8,8 +9,14 @@ packages=(
   libtiff-dev libpng-dev zlib1g-dev
   libpcl-dev liboctomap-dev
   liburdfdom-dev liborocos-kdl-dev
+  libboost-dev nlohmann-json3-dev
   python3 gnuplot-nox
 )
+# The viewer's page is bundled with npm at build time; a Node.js that is already there (with its
+# npm) is used as it is.
+command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
+# The viewer's browser tests drive Debian's Chromium: for the test command only.
+[[ ${1:-} == --tests ]] && packages+=(chromium)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

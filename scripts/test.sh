@@ -4,7 +4,7 @@
 # the frame hand-off between threads and the thread pool under ThreadSanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-scripts/install-deps.sh
+scripts/install-deps.sh --tests
 scripts/build.sh
 ctest --test-dir build --output-on-failure --parallel "$(nproc)"
 

@@ -28,6 +28,7 @@ Command add_demo(CLI::App& app) {
       "by the arm from about 5.5 s to 10.5 s and is gone by 14 s (every 30 s). The world is "
       "scanned into a temporary file first (about 9 s of data, as fast as possible).\n"
       "Examples:\n  sensorclouds demo --duration 30\n"
+      "  sensorclouds demo --view        # and open http://127.0.0.1:8765/ in a browser\n"
       "  sensorclouds demo --duration 30 --events events.jsonl\n"
       "  sensorclouds demo --as-fast-as-possible --duration 30\n"
       "Step by step with files: sensorclouds scan / sensorclouds monitor (see their --help).");

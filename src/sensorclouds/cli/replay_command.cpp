@@ -9,6 +9,7 @@ Command add_replay(CLI::App& app) {
   struct Options {
     std::string dir, events;
     bool fast = false;
+    ViewOptions view;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand(
@@ -16,10 +17,12 @@ Command add_replay(CLI::App& app) {
   sub->add_option("dir", o->dir, "recording folder")->required();
   sub->add_flag("--fast", o->fast, "as fast as possible");
   sub->add_option("--events", o->events, "write one JSON line per cycle to this file");
+  add_view_options(*sub, o->view);
   sub->footer(
       "Example:\n  sensorclouds demo --duration 5 --record cell_log\n"
-      "  sensorclouds replay cell_log --fast --events replay.jsonl");
-  return [o] { return replay_live(o->dir, o->fast, o->events); };
+      "  sensorclouds replay cell_log --fast --events replay.jsonl\n"
+      "  sensorclouds replay cell_log --view   # and open http://127.0.0.1:8765/");
+  return [o] { return replay_live(o->dir, o->fast, o->events, o->view); };
 }
 
 }  // namespace sc::cli

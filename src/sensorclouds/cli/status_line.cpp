@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <map>
 #include <numbers>
+#include <optional>
 
 #include "sensorclouds/cli/commands.hpp"
 #include "sensorclouds/io/world_file.hpp"
@@ -165,6 +166,7 @@ void add_live_options(CLI::App& sub, LiveOptions& o) {
                  "change of its state)");
   sub.add_option("--record", o.record,
                  "record every frame the cycles took into this folder (for `replay`)");
+  add_view_options(sub, o.view);
 }
 
 app::LoadOptions load_options(const LiveOptions& o) {
@@ -216,7 +218,10 @@ int run_live(app::Application& a, const LiveOptions& o) {
   r.stop = &g_stop;
   FoundPeaks found;
   MonitorTrack track;
+  std::optional<LiveView> view;
+  if (o.view.enabled()) view.emplace(a, o.view);
   r.on_cycle = [&](const app::Application& ap, const app::CycleReport& report) {
+    if (view) view->on_cycle(ap, report);
     found.add(report);
     if (const safety::Monitor* m = ap.monitor()) {
       track.add(*m, report.stamp_s());
@@ -242,7 +247,8 @@ int run_live(app::Application& a, const LiveOptions& o) {
   return kOk;
 }
 
-int replay_live(const std::string& dir, bool fast, const std::string& events) {
+int replay_live(const std::string& dir, bool fast, const std::string& events,
+                const ViewOptions& view_options) {
   install_stop_handler();
   const std::unique_ptr<app::Application> a = app::load_recording(dir);
   StatusPrinter printer;
@@ -250,6 +256,12 @@ int replay_live(const std::string& dir, bool fast, const std::string& events) {
   r.fast = fast;
   r.events = events;
   r.stop = &g_stop;
+  std::optional<LiveView> view;
+  if (view_options.enabled()) view.emplace(*a, view_options);
+  if (view)
+    r.on_cycle = [&](const app::Application& ap, const app::CycleReport& report) {
+      view->on_cycle(ap, report);
+    };
   const auto start = std::chrono::steady_clock::now();
   r.on_progress = [&](const app::Application& ap, const app::CycleReport& report,
                       std::uint64_t done, std::uint64_t total, double hz) {

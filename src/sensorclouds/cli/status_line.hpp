@@ -11,6 +11,7 @@
 #include "sensorclouds/app/runner.hpp"
 #include "sensorclouds/app/scan.hpp"
 #include "sensorclouds/app/validate.hpp"
+#include "sensorclouds/cli/view_option.hpp"
 #include "sensorclouds/core/pipeline.hpp"
 
 namespace sc::cli {
@@ -29,6 +30,7 @@ struct LiveOptions {
   bool fast = false;  // frame by frame in timestamp order (app::RunOptions::frame_steps)
   std::string events;
   std::string record;
+  ViewOptions view;  // --view
 };
 void add_live_options(CLI::App& sub, LiveOptions& options);
 /// What the live options change in loading (threads).
@@ -45,7 +47,8 @@ io::WorldFile scan_live(app::Application& application, app::ScanOptions options,
 /// Runs the validation kit with progress and ETA on stderr (Ctrl-C stops after the running
 /// scenarios).
 app::ValidateRun validate_live(const app::AppLoader& load, app::ValidateOptions options);
-/// Replays a recording with progress and ETA on stderr.
-int replay_live(const std::string& dir, bool fast, const std::string& events);
+/// Replays a recording with progress and ETA on stderr (and the viewer when view.enabled()).
+int replay_live(const std::string& dir, bool fast, const std::string& events,
+                const ViewOptions& view);
 
 }  // namespace sc::cli

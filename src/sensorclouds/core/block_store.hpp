@@ -132,6 +132,12 @@ class BlockStore {
     return block_column(block_of(s), c) + local_of(s) * columns_[c].element_bytes;
   }
 
+  const std::byte* element(std::size_t c, std::uint32_t id) const {
+    if (is_frame(c)) return frame_base_[c] + id * columns_[c].element_bytes;
+    const std::uint32_t s = active_slot_[id];
+    return block_column(block_of(s), c) + local_of(s) * columns_[c].element_bytes;
+  }
+
   // --- blocks -------------------------------------------------------------------------------
   /// The block at block coordinates (bx, by, bz), allocated on first use; kNone when full.
   std::uint32_t find_or_allocate(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {

@@ -73,12 +73,14 @@ class PlacedRegion {
   double grow_m() const { return grow_m_; }
   /// A world-frame box that holds the whole region.
   Box bounds() const;
+  /// The shape before growing (null before placing) and where it stands.
+  const RegionShape* shape() const { return shape_; }
+  Eigen::Isometry3d T_world_region() const { return T_region_world_.inverse(); }
 
  private:
   const RegionShape* shape_ = nullptr;
   Eigen::Isometry3d T_region_world_ = Eigen::Isometry3d::Identity();
   double grow_m_ = 0.0;
-  Eigen::Isometry3d T_world_region() const { return T_region_world_.inverse(); }
 };
 
 }  // namespace sc::safety

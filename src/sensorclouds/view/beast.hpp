@@ -1,0 +1,14 @@
+// Boost.Beast and Boost.Asio as the viewer uses them: Beast's string_view is std::string_view,
+// and <utility> comes first (Boost.Asio 1.74 uses std::exchange without including it).
+#pragma once
+
+// clang-format off
+#ifndef BOOST_BEAST_USE_STD_STRING_VIEW
+#define BOOST_BEAST_USE_STD_STRING_VIEW
+#endif
+#include <utility>
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+// clang-format on
