@@ -24,18 +24,12 @@
 #include "sensorclouds/view/client.hpp"
 #include "sensorclouds/view/server.hpp"
 #include "view/base64_decode.hpp"
+#include "view/eventually.hpp"
 
 namespace sc::view {
 namespace {
 
-bool eventually(const std::function<bool()>& done, double seconds = 20.0) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (std::chrono::steady_clock::now() < until) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  return done();
-}
+using test::eventually;
 
 struct Cloud {
   std::size_t count = 0;
@@ -100,7 +94,7 @@ struct FedCell {
     o.port = 0;
     o.log = [](std::string_view) {};
     server = std::make_unique<ViewServer>(o);
-    feed = std::make_unique<CellFeed>(*application, *server, FeedOptions{1e6, max_voxels});
+    feed = std::make_unique<CellFeed>(*application, *server, FeedOptions{1e6, 1e6, max_voxels});
     server->start();
     feed->start();
     client = std::make_unique<ViewClient>("127.0.0.1", server->port());

@@ -19,20 +19,14 @@
 #include "sensorclouds/view/client.hpp"
 #include "sensorclouds/view/messages.hpp"
 #include "view/base64_decode.hpp"
+#include "view/eventually.hpp"
 
 namespace sc::view {
 namespace {
 
-namespace http = boost::beast::http;
+using test::eventually;
 
-bool eventually(const std::function<bool()>& done, double seconds = 10.0) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (std::chrono::steady_clock::now() < until) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  return done();
-}
+namespace http = boost::beast::http;
 
 std::shared_ptr<const std::string> text(std::string s) {
   return std::make_shared<const std::string>(std::move(s));

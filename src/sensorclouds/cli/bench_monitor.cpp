@@ -1,13 +1,13 @@
 #include "sensorclouds/cli/bench_monitor.hpp"
 
 #include <fmt/core.h>
-
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "sensorclouds/app/application.hpp"
@@ -28,42 +28,33 @@ double us_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::micro>(b - a).count();
 }
 
-// The empty cell's world, scanned once into a temporary file (removed when done).
-class ScannedWorld {
- public:
-  explicit ScannedWorld(Progress& progress)
-      : path_(std::filesystem::temp_directory_path() /
-              fmt::format("sc_bench_monitor_{}.scw", ::getpid())) {
-    progress.task("monitor-cycle: scanning the empty cell's static world (9 s of data)");
-    app::LoadOptions o;
-    o.empty_cell = true;
-    auto scanning = app::Application::load_text(std::string(app::embedded_monitor_yaml()),
-                                                "monitor.yaml (built in)", ".", o);
-    app::ScanOptions s;
-    s.until_s = 9.0;
-    const app::ScanResult r = app::scan(*scanning, s);
-    voxels_ = r.world.voxels.size();
-    io::write_world(path_, r.world);
-    progress.advance(kMonitorScanEstimateS);
-  }
-  ~ScannedWorld() {
-    std::error_code ec;
-    std::filesystem::remove(path_, ec);
-  }
-  ScannedWorld(const ScannedWorld&) = delete;
-  ScannedWorld& operator=(const ScannedWorld&) = delete;
-  const std::filesystem::path& path() const { return path_; }
-  std::size_t voxels() const { return voxels_; }
+}  // namespace
 
- private:
-  std::filesystem::path path_;
-  std::size_t voxels_ = 0;
-};
+ScannedWorld::ScannedWorld(Progress& progress)
+    : path_(std::filesystem::temp_directory_path() /
+            fmt::format("sc_bench_monitor_{}.scw", ::getpid())) {
+  progress.task("monitor-cycle: scanning the empty cell's static world (9 s of data)");
+  app::LoadOptions o;
+  o.empty_cell = true;
+  auto scanning = app::Application::load_text(std::string(app::embedded_monitor_yaml()),
+                                              "monitor.yaml (built in)", ".", o);
+  app::ScanOptions s;
+  s.until_s = 9.0;
+  const app::ScanResult r = app::scan(*scanning, s);
+  voxels_ = r.world.voxels.size();
+  io::write_world(path_, r.world);
+  progress.advance(kMonitorScanEstimateS);
+}
+
+ScannedWorld::~ScannedWorld() {
+  std::error_code ec;
+  std::filesystem::remove(path_, ec);
+}
 
 WorkloadResult monitor_cycle(const ScannedWorld& world, int threads, int warmup, int reps,
-                             Progress& progress) {
-  progress.task(fmt::format("monitor-cycle: the monitored cell, {} thread{}", threads,
-                            threads == 1 ? "" : "s"));
+                             Progress& progress, const ObserverFactory& observe, bool paced) {
+  progress.task(fmt::format("monitor-cycle: the monitored cell, {} thread{}{}", threads,
+                            threads == 1 ? "" : "s", observe ? ", observed" : ""));
   app::LoadOptions load;
   load.threads = threads;
   load.world = world.path();
@@ -73,13 +64,18 @@ WorkloadResult monitor_cycle(const ScannedWorld& world, int threads, int warmup,
   safety::Monitor& monitor = *application->monitor();
   app::CycleReport report(*application);
   const double rate = application->rate_hz();
+  const std::unique_ptr<CycleObserver> observer = observe ? observe(*application) : nullptr;
 
   std::vector<double> before, execute, after, cycle;
   for (auto* v : {&before, &execute, &after, &cycle}) v->reserve(static_cast<std::size_t>(reps));
   StageSamples stages(static_cast<std::size_t>(reps));
   std::uint64_t allocations = 0, changes = 0, stop_cycles = 0, slow_cycles = 0;
-  for (int k = 0; k < warmup + reps; ++k) {
+  const Clock::time_point start = Clock::now();
+  for (int k = 0; reps > 0 ? k < warmup + reps : !(observer && observer->done()); ++k) {
     const double t = static_cast<double>(k) / rate;
+    if (paced)
+      std::this_thread::sleep_until(
+          start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t)));
     for (app::AppDevice& d : application->devices()) d.source->publish_due(*d.device, t);
     alloc_counter_start();
     const Clock::time_point t0 = Clock::now();
@@ -93,6 +89,7 @@ WorkloadResult monitor_cycle(const ScannedWorld& world, int threads, int warmup,
     const safety::Verdict& v = monitor.after_cycle(t, application->monitor_frames(), cycle_s);
     const Clock::time_point t3 = Clock::now();
     const std::uint64_t allocated = alloc_counter_stop();
+    if (observer) observer->after_cycle(*application, report);  // untimed
     if (k < warmup) {
       progress.advance(kMonitorCycleEstimateS);
       continue;
@@ -120,15 +117,19 @@ WorkloadResult monitor_cycle(const ScannedWorld& world, int threads, int warmup,
   r.phases.push_back({"pipeline", summarize(execute)});
   stages.append_phases(r, "pipeline: ");
   r.phases.push_back({"evaluate, decide, command", summarize(after)});
-  finish_pipeline_result(r, pipeline, summarize(cycle), allocations, threads);
+  // An observer's threads (the viewer's) allocate beside the cycle; the counter counts every
+  // thread, so its runs do not count (the cycle's own allocations are counted in the others).
+  finish_pipeline_result(r, pipeline, summarize(cycle), observer ? 0 : allocations, threads);
+  if (observer) {
+    r.strings.push_back({"allocations", "not counted: the observer's threads allocate beside"});
+    observer->finish(r);
+  }
   r.numbers.push_back({"world_voxels", static_cast<double>(world.voxels())});
   r.numbers.push_back({"state_changes", static_cast<double>(changes)});
   r.numbers.push_back({"stop_cycles", static_cast<double>(stop_cycles)});
   r.numbers.push_back({"slow_cycles", static_cast<double>(slow_cycles)});
   return r;
 }
-
-}  // namespace
 
 std::vector<WorkloadResult> monitor_cycle_workloads(std::span<const int> threads, int warmup,
                                                     int reps, Progress& progress) {

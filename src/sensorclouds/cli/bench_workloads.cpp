@@ -18,10 +18,11 @@
 #include "sensorclouds/cli/alloc_counter.hpp"
 #include "sensorclouds/cli/bench_cell.hpp"
 #include "sensorclouds/cli/bench_icp.hpp"
-#include "sensorclouds/cli/bench_monitor.hpp"
 #include "sensorclouds/cli/bench_modules.hpp"
+#include "sensorclouds/cli/bench_monitor.hpp"
 #include "sensorclouds/cli/bench_occupancy.hpp"
 #include "sensorclouds/cli/bench_progress.hpp"
+#include "sensorclouds/cli/bench_view.hpp"
 #include "sensorclouds/core/sensor_cloud.hpp"
 #include "sensorclouds/io/pcd.hpp"
 #include "sensorclouds/modules/log_odds.hpp"
@@ -47,8 +48,8 @@ namespace sc::cli {
 namespace {
 
 constexpr std::string_view kWorkloads[] = {
-    "insert-small", "insert-full", "occupancy", "process-active", "process-dense", "cell-cycle",
-    "monitor-cycle", "scale", "icp",
+    "insert-small",  "insert-full", "occupancy", "process-active", "process-dense", "cell-cycle",
+    "monitor-cycle", "scale",       "icp",       "view",
 };
 
 constexpr double kResolution = 0.025;
@@ -364,6 +365,10 @@ class Bench {
         scale(report);
       } else if (w == "icp") {
         report.workloads.push_back(icp_workload(reps(20), *progress_, report.targets));
+      } else if (w == "view") {
+        for (WorkloadResult& r : view_workloads(kMonitorWarmup, reps(240), kViewRounds, kViewStallS,
+                                                *progress_, report.targets))
+          report.workloads.push_back(std::move(r));
       }
     }
     progress.finish();
@@ -399,6 +404,10 @@ class Bench {
       s += kMonitorScanEstimateS + 2 * (reps(600) + kMonitorWarmup) * kMonitorCycleEstimateS;
     if (selected("scale")) s += scale_plan_s();
     if (selected("icp")) s += (reps(20) + 1) * kIcpStartEstimateS;
+    if (selected("view")) {
+      s += kMonitorScanEstimateS + kViewStallS +
+           2 * kViewRounds * (reps(240) + kMonitorWarmup) / 30.0;
+    }
     return s;
   }
   double scale_plan_s() const {
@@ -422,6 +431,7 @@ class Bench {
   // The safety monitor's decision cycle on the same cell, newest frames to the command, beside
   // the cell's pipeline alone (cell-cycle): against its 5 ms target.
   static constexpr int kMonitorWarmup = 30;
+  static constexpr int kViewRounds = 5;
   void monitor_cycle(BenchReport& report) {
     constexpr int kThreads[] = {1, 2};
     std::vector<WorkloadResult> results =

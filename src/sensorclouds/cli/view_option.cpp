@@ -14,7 +14,12 @@ void add_view_options(CLI::App& sub, ViewOptions& o) {
                             "over HTTP and the Foxglove WebSocket protocol on the same port, for "
                             "a browser, Foxglove or Lichtblick")
                  ->expected(0, 1);
-  sub.add_option("--view-rate", o.rate_hz, "viewer: messages per channel and second, at most")
+  sub.add_option("--view-rate", o.rate_hz,
+                 "viewer: state, scene and timings messages a second, at most")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 60.0));
+  sub.add_option("--view-cloud-rate", o.cloud_rate_hz,
+                 "viewer: voxel and ROI clouds a second, at most (and at most --view-rate)")
       ->capture_default_str()
       ->check(CLI::Range(0.1, 60.0));
   sub.add_option("--view-voxels", o.max_voxels,
@@ -34,7 +39,8 @@ LiveView::LiveView(const app::Application& a, const ViewOptions& o) {
   s.max_clients = o.max_clients;
   s.assets = view::page_assets();
   server_ = std::make_unique<view::ViewServer>(std::move(s));
-  feed_ = std::make_unique<view::CellFeed>(a, *server_, view::FeedOptions{o.rate_hz, o.max_voxels});
+  feed_ = std::make_unique<view::CellFeed>(
+      a, *server_, view::FeedOptions{o.rate_hz, o.cloud_rate_hz, o.max_voxels});
   server_->start();
   feed_->start();
   const std::string shown = host.find(':') != std::string::npos ? "[" + host + "]" : host;

@@ -20,6 +20,7 @@ namespace sc::cli {
 struct ViewOptions {
   std::string address;  // HOST:PORT; empty with --view given: 127.0.0.1:8765
   double rate_hz = 10.0;
+  double cloud_rate_hz = 5.0;
   std::size_t max_voxels = 100000;
   std::size_t max_clients = 8;
   CLI::Option* option = nullptr;  // --view, to tell whether it was given

@@ -29,6 +29,7 @@ struct CellFeed::Capture {
   double stamp_s = 0.0;
   std::uint64_t cycle = 0;
   std::size_t active = 0, n = 0;           // active voxels, and copied of them
+  bool clouds = false;                     // the voxels were copied (at cloud_rate_hz)
   std::vector<float> xyz;                  // 3 per voxel
   std::vector<std::vector<float>> values;  // per colour, per voxel
   // The monitor.
@@ -277,7 +278,10 @@ void CellFeed::start() {
                     std::make_shared<const std::string>(point_cloud_json(0.0, fields, 12, bytes)),
                     wall_ns());
   }
-  thread_ = std::thread([this] { encode_loop(); });
+  thread_ = std::thread([this] {
+    lower_thread_priority();
+    encode_loop();
+  });
 }
 
 void CellFeed::on_cycle(const app::Application& app, const app::CycleReport& report) {
@@ -287,6 +291,7 @@ void CellFeed::on_cycle(const app::Application& app, const app::CycleReport& rep
     took_bits_[d] = took_bits_[d] << 1 | (taken[d].took ? 1u : 0u);
   const std::int64_t now = now_ns();
   if (now < next_due_ns_) return;
+  const bool clouds = now >= next_cloud_ns_;
   // A cycle's model holds the frames it took, and a frame field (the thermal camera's
   // temperature) values only in the cycles that took its device's frame: wait up to four cycles
   // for one that took a frame of every device that gives a value colour and of every device
@@ -298,22 +303,25 @@ void CellFeed::on_cycle(const app::Application& app, const app::CycleReport& rep
         std::find(colour_devices_.begin(), colour_devices_.end(), d) != colour_devices_.end();
     if (needed && !taken[d].took) fresh = false;
   }
-  if (!fresh && ++waited_ < kMaxWaitCycles) return;
+  if (clouds && !fresh && ++waited_ < kMaxWaitCycles) return;
   std::unique_lock lock(mutex_, std::try_to_lock);
   if (!lock.owns_lock() || ready_) {
     skipped_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
   next_due_ns_ = now + static_cast<std::int64_t>(1e9 / options_.rate_hz);
-  waited_ = 0;
-  capture(app, report);
+  if (clouds) {
+    next_cloud_ns_ = now + static_cast<std::int64_t>(1e9 / options_.cloud_rate_hz);
+    waited_ = 0;
+  }
+  capture(app, report, clouds);
   ready_ = true;
   lock.unlock();
   wake_.notify_one();
   captures_.fetch_add(1, std::memory_order_relaxed);
 }
 
-void CellFeed::capture(const app::Application& app, const app::CycleReport& report) {
+void CellFeed::capture(const app::Application& app, const app::CycleReport& report, bool clouds) {
   Capture& c = *capture_;
   const Pipeline& p = app.pipeline();
   const BlockStore& store = p.store();
@@ -321,8 +329,10 @@ void CellFeed::capture(const app::Application& app, const app::CycleReport& repo
   c.stamp_s = report.stamp_s();
   c.cycle = report.cycle();
   c.active = store.active_count();
+  c.clouds = clouds;
   // At most max_voxels, evenly spread over the active set's order.
-  const std::size_t n = std::min(c.active, std::max<std::size_t>(options_.max_voxels, 1));
+  const std::size_t n =
+      clouds ? std::min(c.active, std::max<std::size_t>(options_.max_voxels, 1)) : 0;
   const std::span<const std::uint32_t> slots = store.active_slots();
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t id = n == c.active ? i : i * c.active / n;
@@ -405,7 +415,7 @@ void CellFeed::encode() {
   const Capture& c = *capture_;
   const std::uint64_t t = wall_ns();
   last_active_ = c.active;
-  last_sent_ = c.n;
+  if (c.clouds) last_sent_ = c.n;
   const auto publish = [&](std::uint32_t ch, std::string text) {
     server_.publish(ch, std::make_shared<const std::string>(std::move(text)), t);
   };
@@ -417,7 +427,7 @@ void CellFeed::encode() {
     fields.push_back({col.name, stride, col.mask() ? NumericType::uint8 : NumericType::float32});
     stride += col.mask() ? 1 : 4;
   }
-  if (server_.subscribed(ch_.voxels)) {
+  if (c.clouds && server_.subscribed(ch_.voxels)) {
     data_.resize(c.n * stride);
     std::byte* o = data_.data();
     for (std::size_t i = 0; i < c.n; ++i) {
@@ -436,7 +446,7 @@ void CellFeed::encode() {
   }
   const auto roi = std::find_if(colours_.begin(), colours_.end(),
                                 [](const Colour& col) { return col.name == "roi"; });
-  if (server_.subscribed(ch_.roi) && roi != colours_.end()) {
+  if (c.clouds && server_.subscribed(ch_.roi) && roi != colours_.end()) {
     const auto& flags = c.values[static_cast<std::size_t>(roi - colours_.begin())];
     data_.clear();
     for (std::size_t i = 0; i < c.n; ++i) {
@@ -548,8 +558,8 @@ void CellFeed::encode() {
     publish(ch_.health,
             fmt::format(R"({{"timestamp":{},"devices":[{}],"viewer":{{"voxels_active":{},)"
                         R"("voxels_sent":{},"clients":{},"dropped":{},"skipped_captures":{}}}}})",
-                        time_json(c.stamp_s), list, c.active, c.n, s.clients, s.dropped,
-                        skipped_.load()));
+                        time_json(c.stamp_s), list, c.active, last_sent_.load(), s.clients,
+                        s.dropped, skipped_.load()));
   }
 }
 

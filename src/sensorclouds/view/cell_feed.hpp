@@ -1,12 +1,12 @@
 // What the viewer shows of a running application: after a cycle, at most `rate_hz` times a
-// second (preferring, for up to four cycles, one that took a frame of every device that gives a
-// value colour, like the thermal camera's temperature, and of every device that feeds nearly
-// every cycle), the cycle's thread copies what the channels need (the active voxels' centres and
-// colour fields, up to max_voxels of them, evenly sampled beyond that; the monitor's state,
-// regions and robot body; the devices' poses and health; the stage timings) into buffers sized
-// when the feed is made. The copy is skipped, never waited for, while the feed's own thread is
-// still encoding the last one. That thread encodes the channels someone subscribes to and hands
-// them to the server.
+// second (the clouds at most `cloud_rate_hz`; for those preferring, for up to four cycles, one that
+// took a frame of every device that gives a value colour, like the thermal camera's temperature,
+// and of every device that feeds nearly every cycle), the cycle's thread copies what the channels
+// need (the active voxels' centres and colour fields, up to max_voxels of them, evenly sampled
+// beyond that; the monitor's state, regions and robot body; the devices' poses and health; the
+// stage timings) into buffers sized when the feed is made. The copy is skipped, never waited for,
+// while the feed's own thread is still encoding the last one. That thread encodes the channels
+// someone subscribes to and hands them to the server.
 //
 //   /sensorclouds/voxels        foxglove.PointCloud  voxel centres + the colour fields
 //   /sensorclouds/roi           foxglove.PointCloud  the voxels some safety sensor's deviation
@@ -38,7 +38,8 @@
 namespace sc::view {
 
 struct FeedOptions {
-  double rate_hz = 10.0;            // captures a second, at most
+  double rate_hz = 10.0;            // captures a second, at most (the state, the scene)
+  double cloud_rate_hz = 5.0;       // of those, with the voxels and the ROI
   std::size_t max_voxels = 100000;  // per voxel message (and for the static world)
 };
 
@@ -76,7 +77,7 @@ class CellFeed {
   struct Colour;
 
  private:
-  void capture(const app::Application& app, const app::CycleReport& report);
+  void capture(const app::Application& app, const app::CycleReport& report, bool clouds);
   void encode_loop();
   void encode();
 
@@ -96,7 +97,7 @@ class CellFeed {
   std::condition_variable wake_;
   bool ready_ = false, stop_ = false;
   std::thread thread_;
-  std::int64_t next_due_ns_ = 0;
+  std::int64_t next_due_ns_ = 0, next_cloud_ns_ = 0;
   std::atomic<std::uint64_t> captures_{0}, skipped_{0}, encoded_{0};
   std::atomic<std::size_t> last_active_{0}, last_sent_{0};
   std::vector<std::byte> data_;  // the encoder's point bytes, reused

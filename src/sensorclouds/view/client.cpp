@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <mutex>
@@ -13,20 +14,11 @@
 #include <thread>
 
 #include "sensorclouds/view/beast.hpp"
+#include "sensorclouds/view/server.hpp"
 
 namespace sc::view {
-namespace {
 
-namespace beast = boost::beast;
-namespace http = beast::http;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
-using beast::error_code;
-
-constexpr std::string_view kSubprotocol = "foxglove.websocket.v1";
-
-}  // namespace
+using namespace wire;
 
 struct ViewClient::Impl : std::enable_shared_from_this<ViewClient::Impl> {
   net::io_context io{1};
@@ -44,6 +36,8 @@ struct ViewClient::Impl : std::enable_shared_from_this<ViewClient::Impl> {
   ClientCounts counts;
   bool closed = false;
   int close_code = 0;
+  bool keep_last = true;
+  bool low_priority = false;
 
   // The server's thread only.
   bool paused = false, reading = false, writing = false;
@@ -69,18 +63,17 @@ struct ViewClient::Impl : std::enable_shared_from_this<ViewClient::Impl> {
       advertised_cv.notify_all();
       return;
     }
-    const std::string data = beast::buffers_to_string(buffer.data());
-    buffer.consume(buffer.size());
     const bool text = ws.got_text();
     {
       const std::lock_guard lock(mutex);
       counts.bytes += n;
       if (text) {
-        on_text(data);
+        on_text(beast::buffers_to_string(buffer.data()));
       } else {
-        on_binary(data);
+        on_binary(buffer.cdata());
       }
     }
+    buffer.consume(buffer.size());
     read();
   }
   void on_text(const std::string& data) {
@@ -105,13 +98,14 @@ struct ViewClient::Impl : std::enable_shared_from_this<ViewClient::Impl> {
       counts.last_status = j.value("message", "");
     }
   }
-  void on_binary(const std::string& data) {
-    if (data.size() < 13 || data[0] != 0x01) {
+  void on_binary(net::const_buffer frame) {
+    const auto* data = static_cast<const char*>(frame.data());
+    if (frame.size() < 13 || data[0] != 0x01) {
       ++counts.malformed;
       return;
     }
     std::uint32_t id = 0;
-    std::memcpy(&id, data.data() + 1, 4);
+    std::memcpy(&id, data + 1, 4);
     const auto it = subscriptions.find(id);
     if (it == subscriptions.end()) {
       ++counts.unknown_subscription;
@@ -121,7 +115,7 @@ struct ViewClient::Impl : std::enable_shared_from_this<ViewClient::Impl> {
       if (c.id != it->second) continue;
       ++counts.messages[c.topic];
       if (counts.arrivals.size() < 10000) counts.arrivals.push_back(c.topic);
-      last[c.topic] = data.substr(13);
+      if (keep_last) last[c.topic].assign(data + 13, frame.size() - 13);
     }
   }
   void send(bool binary, std::string bytes) {
@@ -147,9 +141,12 @@ struct ViewClient::Impl : std::enable_shared_from_this<ViewClient::Impl> {
   }
 };
 
-ViewClient::ViewClient(const std::string& host, std::uint16_t port, double timeout_s)
+ViewClient::ViewClient(const std::string& host, std::uint16_t port, double timeout_s,
+                       bool keep_last)
     : impl_(std::make_shared<Impl>()) {
   Impl& m = *impl_;
+  m.keep_last = keep_last;
+  m.low_priority = std::getenv("SC_VIEW_CLIENT_NICE") != nullptr;
   tcp::resolver resolver(m.io);
   beast::get_lowest_layer(m.ws).connect(resolver.resolve(host, std::to_string(port)));
   m.ws.set_option(websocket::stream_base::decorator([](websocket::request_type& req) {
@@ -165,7 +162,10 @@ ViewClient::ViewClient(const std::string& host, std::uint16_t port, double timeo
   }
   m.work.emplace(m.io.get_executor());
   net::post(m.io, [&m] { m.read(); });
-  m.thread = std::thread([&m] { m.io.run(); });
+  m.thread = std::thread([&m] {
+    if (m.low_priority) lower_thread_priority(19);
+    m.io.run();
+  });
   bool advertised = false;
   {
     std::unique_lock lock(m.mutex);

@@ -31,8 +31,10 @@ struct ClientCounts {
 class ViewClient {
  public:
   /// Connects and waits for the advertised channels (throws std::runtime_error when the
-  /// handshake is refused or nothing is advertised within `timeout_s`).
-  ViewClient(const std::string& host, std::uint16_t port, double timeout_s = 10.0);
+  /// handshake is refused or nothing is advertised within `timeout_s`). Without `keep_last` it
+  /// only counts what arrives (a benchmark's reader), and last() has nothing.
+  ViewClient(const std::string& host, std::uint16_t port, double timeout_s = 10.0,
+             bool keep_last = true);
   ~ViewClient();
   ViewClient(const ViewClient&) = delete;
   ViewClient& operator=(const ViewClient&) = delete;

@@ -1,9 +1,13 @@
 #include "sensorclouds/view/server.hpp"
 
 #include <fmt/core.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <charconv>
 #include <chrono>
 #include <cstdio>
@@ -21,16 +25,11 @@
 #include "sensorclouds/view/beast.hpp"
 
 namespace sc::view {
+
+using namespace wire;
+
 namespace {
 
-namespace beast = boost::beast;
-namespace http = beast::http;
-namespace websocket = beast::websocket;
-namespace net = boost::asio;
-using tcp = net::ip::tcp;
-using beast::error_code;
-
-constexpr std::string_view kSubprotocol = "foxglove.websocket.v1";
 constexpr std::size_t kHeaderBytes = 13;  // opcode, subscription id, receive time
 
 // Whether a Sec-WebSocket-Protocol value (a comma-separated list) offers ours.
@@ -601,7 +600,10 @@ void ViewServer::start() {
   }
   port_ = m.acceptor->local_endpoint().port();
   m.accept();
-  m.thread = std::thread([&m] { m.io->run(); });
+  m.thread = std::thread([&m] {
+    lower_thread_priority();
+    m.io->run();
+  });
 }
 
 void ViewServer::publish(std::uint32_t channel, std::shared_ptr<const std::string> payload,
@@ -622,6 +624,13 @@ bool ViewServer::subscribed(std::uint32_t channel) const {
 ServerStats ViewServer::stats() const {
   const std::lock_guard lock(impl_->stats_mutex);
   return impl_->stats;
+}
+
+void lower_thread_priority(int nice) {
+  const auto tid = static_cast<id_t>(::syscall(SYS_gettid));
+  errno = 0;
+  const int now = ::getpriority(PRIO_PROCESS, tid);
+  if (errno == 0) (void)::setpriority(PRIO_PROCESS, tid, std::min(now + nice, 19));
 }
 
 std::pair<std::string, std::uint16_t> parse_address(std::string_view text) {

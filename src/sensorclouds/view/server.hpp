@@ -104,6 +104,10 @@ class ViewServer {
   std::uint16_t port_ = 0;
 };
 
+/// Lowers the calling thread's scheduling priority by `nice` steps (Linux: per thread): the
+/// viewer's threads are best effort beside the cycle's. Needs no privilege; failures are ignored.
+void lower_thread_priority(int nice = 10);
+
 /// "HOST:PORT", "PORT" or ":PORT" -> host and port (host 127.0.0.1 when left out). Throws
 /// std::invalid_argument naming the text.
 std::pair<std::string, std::uint16_t> parse_address(std::string_view text);
