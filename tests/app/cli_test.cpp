@@ -93,6 +93,35 @@ TEST(Cli, RecordThenReplayAndEvents) {
   EXPECT_NE(rep.output.find("replay 6/6 cycles"), std::string::npos) << rep.output;
 }
 
+// --view on run and replay serves the viewer (on a port the system picks) and says where; a
+// malformed address is refused before anything runs, one that cannot be bound names itself.
+TEST(Cli, RunAndReplayServeTheViewerAndABadAddressIsRefused) {
+  sc::app::test::TempDir tmp;
+  const std::string log = (tmp.path() / "log").string();
+  const Result rec = run("run " + std::string(SC_SOURCE_DIR) +
+                         "/configs/cell.yaml --as-fast-as-possible --cycles 6 --record " + log +
+                         " --view 127.0.0.1:0");
+  ASSERT_EQ(rec.code, 0) << rec.output;
+  EXPECT_NE(rec.output.find("viewer: http://127.0.0.1:"), std::string::npos) << rec.output;
+  EXPECT_NE(rec.output.find("captures sent to 0 clients"), std::string::npos) << rec.output;
+  const Result rep = run("replay " + log + " --fast --view 127.0.0.1:0 --view-voxels 1000");
+  EXPECT_EQ(rep.code, 0) << rep.output;
+  EXPECT_NE(rep.output.find("viewer: http://127.0.0.1:"), std::string::npos) << rep.output;
+
+  const Result bad = run("demo --view not-an-address");
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("'not-an-address' is not HOST:PORT"), std::string::npos) << bad.output;
+  EXPECT_EQ(bad.output.find("scanning"), std::string::npos) << bad.output;
+  const Result port = run("run " + std::string(SC_SOURCE_DIR) +
+                          "/configs/cell.yaml --cycles 1 --view 127.0.0.1:70000");
+  EXPECT_EQ(port.code, 2) << port.output;
+  const Result unbindable = run("run " + std::string(SC_SOURCE_DIR) +
+                                "/configs/cell.yaml --cycles 1 --view 192.0.2.1:8765");
+  EXPECT_EQ(unbindable.code, 1) << unbindable.output;
+  EXPECT_NE(unbindable.output.find("cannot listen on 192.0.2.1:8765"), std::string::npos)
+      << unbindable.output;
+}
+
 // The monitor's commands: scan writes a world, monitor reads it and writes one JSON line per
 // change of state; a world for another grid exits 2 naming the file.
 TEST(Cli, ScanThenMonitorWritesStateChanges) {

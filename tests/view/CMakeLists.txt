@@ -1,7 +1,10 @@
 # The live viewer: its server and feed in C++, then through the binary with Foxglove's own client
 # library and with headless Chromium driving the page (the npm packages the build installed).
 find_package(Boost 1.74 REQUIRED)
-sc_add_test(sc_view_server_test SOURCES server_test.cpp LIBS sc_view Boost::headers)
+sc_add_test(sc_view_server_test SOURCES server_test.cpp LIBS sc_view_server Boost::headers)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(sc_view_server_test PRIVATE -Wno-maybe-uninitialized)  # as sc_view_server
+endif()
 sc_add_test(sc_view_feed_test SOURCES feed_test.cpp LIBS sc_view)
 
 find_program(SC_NODE_FOR_TESTS node REQUIRED)

@@ -78,6 +78,8 @@ Command add_monitor(CLI::App& app) {
       "events.jsonl\n"
       "  sensorclouds monitor configs/monitor.yaml --world cell.scw --as-fast-as-possible "
       "--duration 30\n"
+      "  sensorclouds monitor configs/monitor.yaml --world cell.scw --view   # and open "
+      "http://127.0.0.1:8765/\n"
       "  sensorclouds monitor configs/monitor.yaml --world cell.scw --empty-cell "
       "--as-fast-as-possible --duration 600\n"
       "  sensorclouds monitor configs/recording.yaml --world rec.scw --fast --events "

@@ -19,7 +19,8 @@ Command add_run(CLI::App& app) {
   sub->footer(
       "Examples:\n  sensorclouds run configs/cell.yaml --duration 10\n"
       "  sensorclouds run configs/cell.yaml --as-fast-as-possible --cycles 300 --events "
-      "events.jsonl\n  sensorclouds run my_cell.yaml --record log && sensorclouds replay log");
+      "events.jsonl\n  sensorclouds run my_cell.yaml --record log && sensorclouds replay log\n"
+      "  sensorclouds run configs/cell.yaml --view 0.0.0.0:8765   # the viewer, for the network");
   return [o] {
     const auto application = app::Application::load_file(o->config, load_options(o->live));
     fmt::print("{}", application->describe());

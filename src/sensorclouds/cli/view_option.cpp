@@ -13,7 +13,15 @@ void add_view_options(CLI::App& sub, ViewOptions& o) {
                             "serve the live viewer at HOST:PORT (default 127.0.0.1:8765): the page "
                             "over HTTP and the Foxglove WebSocket protocol on the same port, for "
                             "a browser, Foxglove or Lichtblick")
-                 ->expected(0, 1);
+                 ->expected(0, 1)
+                 ->check([](const std::string& text) {
+                   try {
+                     (void)view::parse_address(text);
+                     return std::string();
+                   } catch (const std::invalid_argument& e) {
+                     return std::string(e.what());
+                   }
+                 });
   sub.add_option("--view-rate", o.rate_hz,
                  "viewer: state, scene and timings messages a second, at most")
       ->capture_default_str()

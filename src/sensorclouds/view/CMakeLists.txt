@@ -47,8 +47,18 @@ set(schema_files ${SC_VIEW_SCHEMAS}/sensorclouds.SafetyState.json
 set_source_files_properties(${CMAKE_CURRENT_BINARY_DIR}/assets.cpp PROPERTIES
   OBJECT_DEPENDS "${web_outputs};${schema_files}")
 
-add_library(sc_view server.cpp client.cpp messages.cpp cell_feed.cpp ${CMAKE_CURRENT_BINARY_DIR}/assets.cpp)
-add_dependencies(sc_view sc_view_web)
-target_include_directories(sc_view PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(sc_view PUBLIC sc_app fmt::fmt Threads::Threads
+# The server, our client and the messages know nothing of applications (sc_view_server); the
+# feed and the page's assets bring the application in (sc_view).
+add_library(sc_view_server server.cpp client.cpp messages.cpp)
+target_include_directories(sc_view_server PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(sc_view_server PUBLIC fmt::fmt Threads::Threads Eigen3::Eigen
                       PRIVATE Boost::headers nlohmann_json::nlohmann_json sc_flags)
+# GCC 12 at -O2 reports Boost.Beast's own boost::optional as maybe uninitialised where its HTTP
+# parser inlines into our code (a false positive, gone in GCC 13).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(sc_view_server PRIVATE -Wno-maybe-uninitialized)
+endif()
+
+add_library(sc_view cell_feed.cpp ${CMAKE_CURRENT_BINARY_DIR}/assets.cpp)
+add_dependencies(sc_view sc_view_web)
+target_link_libraries(sc_view PUBLIC sc_view_server sc_app PRIVATE sc_flags)
