@@ -402,7 +402,9 @@ void CellFeed::encode_loop() {
     if (stop_) return;
     encode();  // holding the lock: the cycle skips its copies meanwhile
     ready_ = false;
+    lock.unlock();  // counted as done once the next copy can go ahead
     encoded_.fetch_add(1, std::memory_order_relaxed);
+    lock.lock();
   }
 }
 
