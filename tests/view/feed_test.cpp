@@ -108,6 +108,12 @@ struct FedCell {
       feed->on_cycle(a, report);
       if (feed->stats().captures == before) return;
       EXPECT_TRUE(eventually([&] { return feed->stats().encoded == before + 1; }));
+      // Delivered before the next: a cloud still waiting would be replaced by the next one.
+      EXPECT_TRUE(eventually([&] {
+        const ClientCounts c = client->counts();
+        const auto it = c.messages.find("/sensorclouds/health");
+        return it != c.messages.end() && it->second == before + 1;
+      }));
       // What the last message must show: the model, the monitor, the devices at this cycle.
       model = app::snapshot(a.pipeline());
       devices = report.devices();

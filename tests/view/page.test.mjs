@@ -44,15 +44,36 @@ try {
   // The person by the arm: STOP, with the person's voxels in the model.
   await page.waitForFunction(() => window.sensorclouds.state.banner === "STOP", null, { timeout: 30000 });
   await page.waitForTimeout(1500);
-  // A cloud from a cycle that took the thermal camera's frame (the feed prefers those).
+  // A cloud in which the thermal camera gave the person's voxels their temperature: at least
+  // 30 voxels above 30 °C within 0.3 m of the ROI's median (a cloud from a cycle without the
+  // thermal frame, or one whose thermal frame missed the person, is waited out).
+  let warmNearPerson = 0;
   for (let tries = 0; ; tries++) {
     await page.evaluate(() => window.sensorclouds.freeze(true));
     await page.waitForTimeout(300);  // the last message drawn
-    const warmVoxels = await page.evaluate(() => window.sensorclouds.finite("temperature"));
-    if (warmVoxels > 1000) break;
-    if (tries === 10) throw new Error("no cloud with temperatures in 10 tries");
+    warmNearPerson = await page.evaluate(() => {
+      const s = window.sensorclouds.state;
+      if (!s.roi || !s.voxels || s.roi.count === 0) return 0;
+      const median = (p, k) => {
+        const v = [];
+        for (let i = k; i < p.length; i += 3) v.push(p[i]);
+        v.sort((a, b) => a - b);
+        return v[Math.floor(v.length / 2)];
+      };
+      const at = [0, 1, 2].map((k) => median(s.roi.positions, k));
+      const t = s.voxels.fields.temperature?.values ?? [];
+      const p = s.voxels.positions;
+      let n = 0;
+      for (let i = 0; i < t.length; i++) {
+        const d = Math.hypot(p[3 * i] - at[0], p[3 * i + 1] - at[1], p[3 * i + 2] - at[2]);
+        if (d < 0.3 && t[i] > 30) n++;
+      }
+      return n;
+    });
+    if (warmNearPerson >= 30) break;
+    if (tries === 20) throw new Error(`no cloud with the person's temperatures in 20 tries (${warmNearPerson})`);
     await page.evaluate(() => window.sensorclouds.freeze(false));
-    await page.waitForTimeout(250);
+    await page.waitForTimeout(400);
   }
   const area = await page.evaluate(() => {
     const s = window.sensorclouds.state;
@@ -99,7 +120,8 @@ try {
   const meanDiff = diff / (byTemperature.length / 4 * 3);
   console.log(`person at ${area.at.map((v) => v.toFixed(2))} m -> pixel (${area.px.x.toFixed(0)}, ` +
     `${area.px.y.toFixed(0)}); warm pixels in its 44 x 44 box: ${warm(byTemperature)} by temperature, ` +
-    `${warm(byCount)} by count; mean difference ${meanDiff.toFixed(1)} levels`);
+    `${warm(byCount)} by count; mean difference ${meanDiff.toFixed(1)} levels; ${warmNearPerson} ` +
+    "voxels above 30 °C by the person");
   if (!area.px.visible) errors.push("the person is outside the camera's view");
   if (warm(byTemperature) < 40) errors.push(`only ${warm(byTemperature)} warm pixels where the person is`);
   if (warm(byCount) >= warm(byTemperature) / 2) errors.push("coloured by count, the person is as warm as by temperature");
