@@ -200,7 +200,9 @@ TEST(ViewServer, DisconnectsAClientSendingAHugeMessage) {
   good.subscribe(1, s.a);
   huge.send_text(std::string(1u << 20, 'x'));
   ASSERT_TRUE(eventually([&] { return huge.closed(); }));
-  EXPECT_EQ(huge.close_code(), 1009);  // message too big
+  // 1009 (message too big) when the close frame arrives; 0 when the socket closes under the rest
+  // of the megabyte still being sent. The server's count says why it closed.
+  EXPECT_TRUE(huge.close_code() == 1009 || huge.close_code() == 0) << huge.close_code();
   EXPECT_EQ(s.server->stats().closed_too_big, 1u);
   ASSERT_TRUE(eventually([&] { return s.server->stats().clients == 1; }));
   s.server->publish(s.a, text("{}"), 0);
