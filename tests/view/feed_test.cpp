@@ -172,7 +172,7 @@ TEST(CellFeed, TheVoxelMessageIsTheModelAfterTheCycle) {
   ASSERT_EQ(c.count, s.voxels.size());
   EXPECT_EQ(cell.feed->colour_fields(),
             (std::vector<std::string>{"temperature", "count", "roi", "human"}));
-  std::size_t seen_warm = 0, roi = 0, human = 0;
+  std::size_t seen_warm = 0, roi = 0;
   for (std::size_t i = 0; i < c.count; ++i) {
     ASSERT_EQ(c.xyz[i], p.grid().center_of(s.voxels[i]).cast<float>()) << i;
     const float t = value_at<float>(s, "temperature", i);
@@ -187,7 +187,6 @@ TEST(CellFeed, TheVoxelMessageIsTheModelAfterTheCycle) {
     roi += any ? 1 : 0;
     const bool h = value_at<std::uint8_t>(s, "human", i) != 0;
     ASSERT_EQ(c.fields.at("human")[i], h ? 1.0f : 0.0f) << i;
-    human += h ? 1 : 0;
   }
   // Without a world every voxel with points deviates; the thermal camera gives a temperature to
   // the voxels it sees (NaN elsewhere, compared as NaN above).
@@ -196,7 +195,6 @@ TEST(CellFeed, TheVoxelMessageIsTheModelAfterTheCycle) {
   // The ROI channel: exactly the voxels the roi field marks.
   const Cloud r = decode_cloud(cell.last("/sensorclouds/roi"));
   EXPECT_EQ(r.count, roi);
-  (void)human;
 }
 
 TEST(CellFeed, BeyondTheCapTheVoxelsAreAnEvenSampleOfTheActiveSet) {

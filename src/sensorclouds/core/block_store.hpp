@@ -31,6 +31,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "sensorclouds/core/field_type.hpp"
@@ -127,11 +128,8 @@ class BlockStore {
   }
   /// Address of column c's element for active voxel `id`, whatever the column's lifetime.
   std::byte* element(std::size_t c, std::uint32_t id) {
-    if (is_frame(c)) return frame_base_[c] + id * columns_[c].element_bytes;
-    const std::uint32_t s = active_slot_[id];
-    return block_column(block_of(s), c) + local_of(s) * columns_[c].element_bytes;
+    return const_cast<std::byte*>(std::as_const(*this).element(c, id));
   }
-
   const std::byte* element(std::size_t c, std::uint32_t id) const {
     if (is_frame(c)) return frame_base_[c] + id * columns_[c].element_bytes;
     const std::uint32_t s = active_slot_[id];

@@ -188,18 +188,14 @@ CellFeed::CellFeed(const app::Application& app, ViewServer& server, const FeedOp
     } else {
       values.push_back({Colour::Kind::value, f.name, f.type, {f.column}});
     }
-  }
-  // The devices whose frames give the value colours (a writer is "device/inserter").
-  for (const Colour& v : values) {
-    for (const FieldInfo& f : p.fields()) {
-      if (f.column != v.columns.front()) continue;
-      for (const std::string& w : f.writers) {
-        const std::string device = w.substr(0, w.find('/'));
-        for (std::size_t d = 0; d < app.devices().size(); ++d) {
-          if (app.devices()[d].device->name() == device &&
-              std::find(colour_devices_.begin(), colour_devices_.end(), d) == colour_devices_.end())
-            colour_devices_.push_back(d);
-        }
+    if (values.empty() || values.back().columns.front() != f.column) continue;
+    // A value colour: the devices whose frames give it (a writer is "device/inserter").
+    for (const std::string& w : f.writers) {
+      const std::string device = w.substr(0, w.find('/'));
+      for (std::size_t d = 0; d < app.devices().size(); ++d) {
+        if (app.devices()[d].device->name() == device &&
+            std::find(colour_devices_.begin(), colour_devices_.end(), d) == colour_devices_.end())
+          colour_devices_.push_back(d);
       }
     }
   }

@@ -145,46 +145,50 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   // A channel's message for every subscription to it that has room.
   void deliver(std::uint32_t channel, const std::shared_ptr<const std::string>& payload,
                std::uint64_t time_ns) {
-    for (const auto& [id, ch] : subscriptions_) {
-      if (ch != channel) continue;
-      const bool latest_only = server_.channels[channel].latest_only;
-      Out out{{}, true, payload, id, latest_only};
-      out.header[0] = 0x01;
-      std::memcpy(out.header.data() + 1, &id, 4);  // little-endian on every target we build for
-      std::memcpy(out.header.data() + 5, &time_ns, 8);
-      // Newest first: a message of this subscription still waiting (not being written) is
-      // replaced, so a client that reads slower than the rate sees the latest, not a backlog.
-      const auto waiting = queue_.begin();  // all of the queue waits: current_ is being written
-      const auto older = std::find_if(
-          waiting, queue_.end(), [&](const Out& o) { return o.binary && o.subscription == id; });
-      if (latest_only && older != queue_.end()) {
-        const std::size_t before = older->payload->size();
-        if (queued_bytes_ - before + payload->size() <= server_.options.max_queued_bytes) {
-          queued_bytes_ = queued_bytes_ - before + payload->size();
-          server_.update([&](ServerStats& s) {
-            s.queued_bytes = s.queued_bytes - before + payload->size();
-            s.max_queued_bytes = std::max(s.max_queued_bytes, queued_bytes_);
-            ++s.dropped;
-            ++s.sent;
-          });
-          *older = std::move(out);
-          continue;
-        }
+    for (const auto& [id, ch] : subscriptions_)
+      if (ch == channel) enqueue(id, channel, payload, time_ns);
+  }
+
+  // One message frame of one subscription.
+  void enqueue(std::uint32_t id, std::uint32_t channel,
+               const std::shared_ptr<const std::string>& payload, std::uint64_t time_ns) {
+    const bool latest_only = server_.channels[channel].latest_only;
+    Out out{{}, true, payload, id, latest_only};
+    out.header[0] = 0x01;
+    std::memcpy(out.header.data() + 1, &id, 4);  // little-endian on every target we build for
+    std::memcpy(out.header.data() + 5, &time_ns, 8);
+    // Newest first: a message of this subscription still waiting (not being written) is
+    // replaced, so a client that reads slower than the rate sees the latest, not a backlog.
+    const auto waiting = queue_.begin();  // all of the queue waits: current_ is being written
+    const auto older = std::find_if(waiting, queue_.end(),
+                                    [&](const Out& o) { return o.binary && o.subscription == id; });
+    if (latest_only && older != queue_.end()) {
+      const std::size_t before = older->payload->size();
+      if (queued_bytes_ - before + payload->size() <= server_.options.max_queued_bytes) {
+        queued_bytes_ = queued_bytes_ - before + payload->size();
+        server_.update([&](ServerStats& s) {
+          s.queued_bytes = s.queued_bytes - before + payload->size();
+          s.max_queued_bytes = std::max(s.max_queued_bytes, queued_bytes_);
+          ++s.dropped;
+          ++s.sent;
+        });
+        *older = std::move(out);
+        return;
       }
-      if (queued_bytes_ + payload->size() + kHeaderBytes > server_.options.max_queued_bytes) {
-        server_.update([](ServerStats& s) { ++s.dropped; });
-        continue;
-      }
-      if (latest_only) {
-        push(std::move(out));
-      } else {
-        // Ahead of the clouds waiting: the state must not wait behind megabytes.
-        const auto first_cloud =
-            std::find_if(waiting, queue_.end(), [](const Out& o) { return o.latest_only; });
-        push(std::move(out), first_cloud - queue_.begin());
-      }
-      server_.update([](ServerStats& s) { ++s.sent; });
     }
+    if (queued_bytes_ + payload->size() + kHeaderBytes > server_.options.max_queued_bytes) {
+      server_.update([](ServerStats& s) { ++s.dropped; });
+      return;
+    }
+    if (latest_only) {
+      push(std::move(out));
+    } else {
+      // Ahead of the clouds waiting: the state must not wait behind megabytes.
+      const auto first_cloud =
+          std::find_if(waiting, queue_.end(), [](const Out& o) { return o.latest_only; });
+      push(std::move(out), first_cloud - queue_.begin());
+    }
+    server_.update([](ServerStats& s) { ++s.sent; });
   }
 
   void abort() {
@@ -309,14 +313,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       subscriptions_.emplace(*id, *channel);
       ++server_.subscribers[*channel];
       const auto& last = server_.last[*channel];
-      if (server_.channels[*channel].latched && last) {
-        // Only this subscription: deliver() would repeat it for the client's older ones.
-        std::map<std::uint32_t, std::uint32_t> keep;
-        keep.swap(subscriptions_);
-        subscriptions_.emplace(*id, *channel);
-        deliver(*channel, last, 0);
-        keep.swap(subscriptions_);
-      }
+      if (server_.channels[*channel].latched && last) enqueue(*id, *channel, last, 0);
     }
   }
 
