@@ -2,8 +2,8 @@
 // `sensorclouds demo --view` through its scripted story:
 //   - the page loads and the voxel, world, scene, safety and timing channels' messages arrive;
 //   - while the person stands by the arm (STOP), the image area where the person is (the
-//     median of the server's ROI voxels, projected with the page's camera) shows voxels in the
-//     temperature map's warm colours; coloured by count instead, that area changes;
+//     median of the voxels above 30 °C near the server's ROI voxels, projected with the page's
+//     camera) shows voxels in the temperature map's warm colours; coloured by count instead, that area changes;
 //   - the banner shows every state the CLI printed, in its order, within half a second of data
 //     time of each change.
 // Screenshots land in SC_TEST_OUT (the README's picture is one).
@@ -45,48 +45,44 @@ try {
   await page.waitForFunction(() => window.sensorclouds.state.banner === "STOP", null, { timeout: 30000 });
   await page.waitForTimeout(1500);
   // A cloud in which the thermal camera gave the person's voxels their temperature: at least
-  // 30 voxels above 30 °C within 0.3 m of the ROI's median (a cloud from a cycle without the
-  // thermal frame, or one whose thermal frame missed the person, is waited out).
-  let warmNearPerson = 0;
+  // 150 voxels above 30 °C within 0.3 m of the ROI's median (a cloud from a cycle without the
+  // thermal frame, or one whose thermal frame missed most of the person, is waited out). The
+  // picture is then judged around the median of those warm voxels, where the colour must show.
+  let warmNearPerson = { n: 0 };
   for (let tries = 0; ; tries++) {
     await page.evaluate(() => window.sensorclouds.freeze(true));
     await page.waitForTimeout(300);  // the last message drawn
     warmNearPerson = await page.evaluate(() => {
       const s = window.sensorclouds.state;
-      if (!s.roi || !s.voxels || s.roi.count === 0) return 0;
+      if (!s.roi || !s.voxels || s.roi.count === 0) return { n: 0 };
       const median = (p, k) => {
         const v = [];
         for (let i = k; i < p.length; i += 3) v.push(p[i]);
         v.sort((a, b) => a - b);
         return v[Math.floor(v.length / 2)];
       };
-      const at = [0, 1, 2].map((k) => median(s.roi.positions, k));
+      const roiAt = [0, 1, 2].map((k) => median(s.roi.positions, k));
       const t = s.voxels.fields.temperature?.values ?? [];
       const p = s.voxels.positions;
-      let n = 0;
+      const warm = [];
       for (let i = 0; i < t.length; i++) {
-        const d = Math.hypot(p[3 * i] - at[0], p[3 * i + 1] - at[1], p[3 * i + 2] - at[2]);
-        if (d < 0.3 && t[i] > 30) n++;
+        const d = Math.hypot(p[3 * i] - roiAt[0], p[3 * i + 1] - roiAt[1], p[3 * i + 2] - roiAt[2]);
+        if (d < 0.3 && t[i] > 30) warm.push(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
       }
-      return n;
+      const n = warm.length / 3;
+      return { n, roi: s.roi.count, at: n ? [0, 1, 2].map((k) => median(warm, k)) : null };
     });
-    if (warmNearPerson >= 30) break;
-    if (tries === 20) throw new Error(`no cloud with the person's temperatures in 20 tries (${warmNearPerson})`);
+    if (warmNearPerson.n >= 150) break;
+    if (tries === 20) {
+      throw new Error(`no cloud with the person's temperatures in 20 tries (the last: ` +
+        `${warmNearPerson.n} warm voxels by ${warmNearPerson.roi ?? 0} ROI voxels); the CLI said:\n` +
+        run.lines.join("\n"));
+    }
     await page.evaluate(() => window.sensorclouds.freeze(false));
     await page.waitForTimeout(400);
   }
-  const area = await page.evaluate(() => {
-    const s = window.sensorclouds.state;
-    const p = s.roi.positions;
-    const median = (k) => {
-      const v = [];
-      for (let i = k; i < p.length; i += 3) v.push(p[i]);
-      v.sort((a, b) => a - b);
-      return v[Math.floor(v.length / 2)];
-    };
-    const at = [median(0), median(1), median(2)];
-    return { roi: s.roi.count, at, px: window.sensorclouds.project(...at) };
-  });
+  const area = await page.evaluate(({ roi, at }) => ({ roi, at, px: window.sensorclouds.project(...at) }),
+                                   warmNearPerson);
   if (area.roi < 50) errors.push(`only ${area.roi} ROI voxels while the monitor says STOP`);
   // The pixels of a box around the person, read back from the WebGL canvas.
   const pixels = (half) => page.evaluate(({ x, y, half }) => {
@@ -120,7 +116,7 @@ try {
   const meanDiff = diff / (byTemperature.length / 4 * 3);
   console.log(`person at ${area.at.map((v) => v.toFixed(2))} m -> pixel (${area.px.x.toFixed(0)}, ` +
     `${area.px.y.toFixed(0)}); warm pixels in its 44 x 44 box: ${warm(byTemperature)} by temperature, ` +
-    `${warm(byCount)} by count; mean difference ${meanDiff.toFixed(1)} levels; ${warmNearPerson} ` +
+    `${warm(byCount)} by count; mean difference ${meanDiff.toFixed(1)} levels; ${warmNearPerson.n} ` +
     "voxels above 30 °C by the person");
   if (!area.px.visible) errors.push("the person is outside the camera's view");
   if (warm(byTemperature) < 40) errors.push(`only ${warm(byTemperature)} warm pixels where the person is`);
