@@ -10,6 +10,8 @@ packages=(
   libpcl-dev liboctomap-dev
   liburdfdom-dev liborocos-kdl-dev
   libboost-dev nlohmann-json3-dev
+  cyclonedds-dev cyclonedds-tools libzstd-dev liblz4-dev
+  libfastcdr-dev  # a second DDS vendor's serializer, that the tests check our messages' bytes with
   python3 gnuplot-nox
 )
 # The viewer's page is bundled with npm at build time; a Node.js that is already there (with its

@@ -1,6 +1,7 @@
 # One target per concept; the core depends on maths and parallelism only.
 add_subdirectory(core)
 add_subdirectory(io)
+add_subdirectory(ros2)
 add_subdirectory(robot)
 add_subdirectory(sim)
 add_subdirectory(safety)

@@ -164,7 +164,8 @@ TEST(ViewServer, IgnoresGarbageAndUnknownOperationsAndGoesOn) {
   ASSERT_TRUE(eventually([&] { return s.server->stats().ignored == expected; }))
       << s.server->stats().ignored;
   EXPECT_FALSE(bad.closed());
-  EXPECT_GE(bad.counts().status_messages, 1u);  // rate-limited: one a second
+  // Rate-limited (one a second), and on its way back to the client when the count is done.
+  EXPECT_TRUE(eventually([&] { return bad.counts().status_messages >= 1; }));
   EXPECT_FALSE(s.server->subscribed(s.b));
   // Both still served: the bad client after a valid subscription, the good one all along.
   bad.subscribe(3, s.a);

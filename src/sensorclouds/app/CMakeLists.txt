@@ -19,6 +19,7 @@ add_library(sc_app
   model_snapshot.cpp
   recorder.cpp
   registry.cpp
+  ros2_bridge.cpp
   runner.cpp
   scan.cpp
   scan_icp.cpp
@@ -29,5 +30,5 @@ add_library(sc_app
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_cell.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_monitor.cpp)
 target_include_directories(sc_app PUBLIC ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(sc_app PUBLIC sc_core sc_io sc_sim sc_safety sc_robot yaml-cpp fmt::fmt Threads::Threads
+target_link_libraries(sc_app PUBLIC sc_core sc_io sc_ros2 sc_sim sc_safety sc_robot yaml-cpp fmt::fmt Threads::Threads
                       PRIVATE sc_flags)

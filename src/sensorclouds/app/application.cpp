@@ -453,6 +453,7 @@ struct Application::Loader {
       app.owned_devices_.push_back(std::move(dev));
     }
     Device& dev = *d.device;
+    if (options.replace_source) d.source = options.replace_source(dev, std::move(d.source));
 
     d.mount = fmt::format("fixed at {}", fmt_vec(dev.T_world_sensor().translation()));
     if (const auto mv = m.find("mount"); mv && mv->is_scalar()) {
@@ -591,6 +592,10 @@ struct Application::Loader {
       app.faulty_joints_ =
           std::make_unique<NanJointsFrom>(rcell.controller(), *options.scenario->nan_joints_from_s);
       mr.connection = app.faulty_joints_.get();
+    }
+    if (options.wrap_robot) {
+      app.wrapped_robot_ = options.wrap_robot(*mr.connection);
+      mr.connection = app.wrapped_robot_.get();
     }
     mr.T_world_base = rcell.arm().spec().T_world_base;
     mr.link_radius_m = rc.link_radius_m;

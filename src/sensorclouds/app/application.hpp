@@ -34,6 +34,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -61,6 +62,13 @@ struct LoadOptions {
   /// The simulated cell's variant (null: the default cell): the person's walk, injected sensor
   /// and joint faults (the validation kit's scenarios). empty_cell still takes the person away.
   std::shared_ptr<const CellScenario> scenario;
+  /// Replaces a device's source once the device is made (its fields, geometry and mount stay):
+  /// given the device and the source the file gives it, returns the one to use. A node that
+  /// takes the simulated cell's frames from topics instead of rendering them uses this.
+  std::function<std::unique_ptr<Source>(Device&, std::unique_ptr<Source>)> replace_source;
+  /// Wraps the robot connection the monitor uses (after a scenario's faults): a node that also
+  /// publishes every command it sends uses this. The application owns the wrapper.
+  std::function<std::unique_ptr<robot::RobotConnection>(robot::RobotConnection&)> wrap_robot;
 };
 
 /// `pose: icp`: how the scan registers a device's frames (icp: {fitness, max_distance,
@@ -154,6 +162,7 @@ class Application {
   Outputs outputs_;
   std::unique_ptr<robot::RobotModel> robot_model_;  // a URDF the file names
   std::unique_ptr<robot::RobotConnection> faulty_joints_;  // a scenario's NaN joints
+  std::unique_ptr<robot::RobotConnection> wrapped_robot_;  // LoadOptions::wrap_robot's
   std::unique_ptr<safety::Monitor> monitor_;
   std::vector<std::size_t> monitor_devices_;
   std::vector<safety::SensorFrame> monitor_frames_;

@@ -148,9 +148,17 @@ constexpr double kCyclePhaseS = 0.002;
 RunSummary run(Application& app, const RunOptions& options) {
   const double rate = options.rate_hz > 0.0 ? options.rate_hz : app.rate_hz();
   const bool stepped = options.stepped || options.frame_steps;
+  for (const AppDevice& d : app.devices()) {
+    if (stepped && d.source->live())
+      throw std::invalid_argument(
+          fmt::format("device '{}' is fed by {}: its frames come in real time, so a stepped or "
+                      "as-fast-as-possible run would take none of them",
+                      d.device->name(), d.source->describe()));
+  }
   // Where the data starts (a recording's first stamp; 0 for the simulated cell): the first
   // cycle's time, and in real time the wall clock's start.
-  const double t0 = app.next_frame_time().value_or(0.0);
+  const double t0 =
+      options.start_time_s ? *options.start_time_s : app.next_frame_time().value_or(0.0);
   CycleOutputs outputs(app, options.events, options.record_dir, options.state_events);
   CycleReport report(app);
   RunSummary summary;

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -35,6 +36,10 @@ struct RunOptions {
   /// Stepped, a cycle at each frame's time (frames of several devices due at the same time
   /// share one), without the rate; ends when every source ran out.
   bool frame_steps = false;
+  /// The first cycle's data time. Default: where the data starts (Application::
+  /// next_frame_time(), else 0). A run fed by live sources (topics) gives the wall clock's
+  /// time less the epoch its frames' stamps are counted from.
+  std::optional<double> start_time_s;
   std::filesystem::path record_dir;         // non-empty: record into this folder
   std::filesystem::path events;             // non-empty: overrides outputs.events
   std::filesystem::path state_events;       // non-empty: the monitor's state changes, JSON lines

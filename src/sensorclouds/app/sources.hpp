@@ -35,6 +35,10 @@ class Source {
   /// Real-time producers: how long before its timestamp the next frame is prepared (0: it is
   /// prepared and published at its timestamp).
   virtual double lead_s() const { return 0.0; }
+  /// A live source (a topic) publishes frames as they arrive, from a thread of its own, with
+  /// stamps on the wall clock's time line: it has no timeline, and a stepped run gets nothing
+  /// from it.
+  virtual bool live() const { return false; }
   /// Whether the source spends CPU time making its frames (a simulator does, a hardware driver
   /// mostly waits): its thread then runs at a lower priority than the cycle.
   virtual bool computes_frames() const { return false; }

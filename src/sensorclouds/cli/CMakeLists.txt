@@ -4,7 +4,7 @@ find_package(fmt REQUIRED)
 add_library(sc_cli_lib STATIC demo_command.cpp origin_option.cpp status_line.cpp voxelize_command.cpp
                               run_command.cpp replay_command.cpp describe_command.cpp
                               monitor_command.cpp validate_command.cpp validate_report.cpp
-                              bench_stats.cpp view_option.cpp)
+                              bench_stats.cpp view_option.cpp node_command.cpp)
 target_include_directories(sc_cli_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(sc_cli_lib PUBLIC sc_core sc_io sc_sim sc_tools sc_app sc_view CLI11::CLI11 fmt::fmt PRIVATE sc_flags)
 

@@ -22,6 +22,9 @@ Command add_scan(CLI::App& app);
 Command add_monitor(CLI::App& app);
 /// `validate [CONFIG.yaml] --scenarios N`: the safety monitor's validation kit.
 Command add_validate(CLI::App& app);
+/// `node sensor --sim rgbd` and `node monitor`: one application split over processes and
+/// machines, its frames on ROS 2 topics over DDS (node_command.cpp).
+Command add_node(CLI::App& app);
 /// `sensorclouds bench`: our cycle against PCL and OctoMap (bench_command.cpp).
 Command add_bench(CLI::App& app);
 

@@ -212,6 +212,7 @@ int run_live(app::Application& a, const LiveOptions& o) {
   r.max_cycles = o.cycles;
   r.stepped = o.as_fast_as_possible;
   r.frame_steps = o.fast;
+  r.start_time_s = o.start_time_s;
   // With a monitor the events are its state changes; without, one line per cycle.
   (a.monitor() != nullptr ? r.state_events : r.events) = o.events;
   r.record_dir = o.record;

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "sensorclouds/app/application.hpp"
@@ -31,6 +32,8 @@ struct LiveOptions {
   std::string events;
   std::string record;
   ViewOptions view;  // --view
+  /// The first cycle's data time (app::RunOptions::start_time_s): a node fed by topics.
+  std::optional<double> start_time_s;
 };
 void add_live_options(CLI::App& sub, LiveOptions& options);
 /// What the live options change in loading (threads).
