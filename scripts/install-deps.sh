@@ -11,7 +11,8 @@ packages=(
   liburdfdom-dev liborocos-kdl-dev
   libboost-dev nlohmann-json3-dev
   cyclonedds-dev cyclonedds-tools libzstd-dev liblz4-dev
-  libfastcdr-dev  # a second DDS vendor's serializer, that the tests check our messages' bytes with
+  # Fast DDS (ROS 2's default middleware) and its serializer: the tests' second DDS vendor
+  libfastcdr-dev libfastrtps-dev
   python3 gnuplot-nox
 )
 # The viewer's page is bundled with npm at build time; a Node.js that is already there (with its

@@ -24,3 +24,13 @@ add_dependencies(sc_node_split_test sensorclouds)
 
 sc_add_test(sc_topic_source_test SOURCES topic_source_test.cpp LIBS sc_app)
 target_include_directories(sc_topic_source_test PRIVATE ${PROJECT_SOURCE_DIR})
+
+# Interoperation with Fast DDS (Debian's libfastrtps-dev), ROS 2's default middleware: a peer
+# program of that vendor publishes and subscribes; the test spawns it.
+find_package(fastrtps CONFIG REQUIRED)
+add_executable(sc_fastdds_peer fastdds_peer.cpp)
+target_link_libraries(sc_fastdds_peer PRIVATE fastrtps fastcdr)
+sc_add_test(sc_fastdds_test SOURCES fastdds_test.cpp LIBS sc_app)
+target_include_directories(sc_fastdds_test PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(sc_fastdds_test PRIVATE SC_FASTDDS_PEER="$<TARGET_FILE:sc_fastdds_peer>")
+add_dependencies(sc_fastdds_test sc_fastdds_peer)

@@ -82,6 +82,7 @@ TEST(Ros2Dds, LargeCloudsFromAnotherProcessArriveWholeOverLoopback) {
   Received got;
   Qos qos = default_qos();
   qos.depth = 10;
+  qos.transient_local = true;  // as the peer's writer
   Reader<PointCloud2> reader(p, "/from_peer", qos,
                              [&](const PointCloud2& m, double) { got.add(m); });
   const std::string d = std::to_string(domain);

@@ -25,6 +25,9 @@ int main(int argc, char** argv) {
   Participant p({domain, {}});
   Qos qos = default_qos();
   qos.depth = messages;
+  // Matched here is not yet matched there: transient local, so that a reader that discovers
+  // this writer after a message went out still gets it.
+  qos.transient_local = true;
   Writer<PointCloud2> writer(p, topic, qos);
   for (int i = 0; i < 500 && writer.matched() == 0; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
