@@ -11,7 +11,7 @@ ctest --test-dir build --output-on-failure --parallel "$(nproc)"
 sanitized=(sc_aggregator_reference_test sc_build_errors_test sc_model_memory_test sc_io_test
   sc_io_ply_test sc_io_depth_images_test sc_io_frame_log_test sc_voxelize_test sc_inserters_test
   sc_ray_lanes_test sc_block_store_test sc_projection_visibility_test sc_robot_test sc_safety_test
-  sc_io_world_file_test sc_view_server_test sc_ros2_messages_test)
+  sc_io_world_file_test sc_view_server_test sc_ros2_messages_test sc_io_mcap_test)
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSC_SANITIZE=address,undefined \
   -DSC_NATIVE=OFF -DSC_BUILD_BENCH=OFF >/dev/null
 cmake --build build-asan --parallel "$(nproc)" --target "${sanitized[@]}"

@@ -34,3 +34,5 @@ sc_add_test(sc_fastdds_test SOURCES fastdds_test.cpp LIBS sc_app)
 target_include_directories(sc_fastdds_test PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(sc_fastdds_test PRIVATE SC_FASTDDS_PEER="$<TARGET_FILE:sc_fastdds_peer>")
 add_dependencies(sc_fastdds_test sc_fastdds_peer)
+
+sc_add_test(sc_bag_source_test SOURCES bag_source_test.cpp LIBS sc_app)

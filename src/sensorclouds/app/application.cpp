@@ -1,9 +1,5 @@
 #include "sensorclouds/app/application.hpp"
 
-#include "sensorclouds/app/frame_stamps.hpp"
-#include "sensorclouds/app/safety_config.hpp"
-#include "sensorclouds/io/world_file.hpp"
-
 #include <fmt/core.h>
 
 #include <cmath>
@@ -12,7 +8,11 @@
 #include <set>
 #include <sstream>
 
+#include "sensorclouds/app/frame_stamps.hpp"
+#include "sensorclouds/app/ros2_bridge.hpp"
+#include "sensorclouds/app/safety_config.hpp"
 #include "sensorclouds/io/pcd.hpp"
+#include "sensorclouds/io/world_file.hpp"
 
 namespace sc::app {
 namespace {
@@ -342,14 +342,18 @@ struct Application::Loader {
     const YamlMap m(entry, {"name", "kind", "fields", "source", "mount", "intrinsics", "laser",
                             "weight", "inserters", "pose", "icp"});
     const YamlValue source_value = m.at("source");
-    const YamlMap source(source_value,
-                         {"sim", "replay", "pcd", "ply", "depth_sequence", "rate", "loop"});
+    const YamlMap source(source_value, {"sim", "replay", "pcd", "ply", "depth_sequence", "mcap",
+                                        "rate", "loop", "topic", "camera_info", "field"});
     std::vector<std::string> which;
-    for (const char* k : {"sim", "replay", "pcd", "ply", "depth_sequence"}) {
+    for (const char* k : {"sim", "replay", "pcd", "ply", "depth_sequence", "mcap"}) {
       if (source.has(k)) which.emplace_back(k);
     }
     if (which.size() != 1) {
-      source_value.fail("expected exactly one of sim, replay, pcd, ply, depth_sequence");
+      source_value.fail("expected exactly one of sim, replay, pcd, ply, depth_sequence, mcap");
+    }
+    for (const char* k : {"topic", "camera_info", "field"}) {
+      if (source.has(k) && which.front() != "mcap")
+        source.at(k).fail(fmt::format("{} belongs to an mcap source", k));
     }
     const std::string kind = which.front();
     const YamlValue what = source.at(kind);
@@ -410,6 +414,16 @@ struct Application::Loader {
       try {
         if (kind == "pcd" || kind == "ply") {
           auto s = cloud_files(kind, what, source);
+          geometry = s->geometry();
+          d.source = std::move(s);
+        } else if (kind == "mcap") {
+          BagSourceOptions b;
+          b.file = input_path(what.as_string());
+          b.topic = source.at("topic").as_string();
+          if (const auto v = source.find("camera_info")) b.camera_info = v->as_string();
+          if (const auto v = source.find("field")) b.field = v->as_string();
+          b.loop = source.flag("loop", false);
+          auto s = std::make_unique<BagSource>(std::move(b));
           geometry = s->geometry();
           d.source = std::move(s);
         } else {

@@ -9,7 +9,9 @@
 //   devices:
 //     - name: rgbd
 //       source: {sim: rgbd}            # or {pcd: [a.pcd, b.pcd], rate: 10, loop: true},
-//                                      # {ply: [...]}, {depth_sequence: DIR}, {replay: DIR}
+//                                      # {ply: [...]}, {depth_sequence: DIR}, {replay: DIR},
+//                                      # {mcap: bag.mcap, topic: /points} (a rosbag2; an
+//                                      # image's: camera_info: /cam/camera_info, field: depth)
 //       mount: {position: [0, 0, 1], rpy_deg: [0, 0, 90]}   # or quaternion: [w, x, y, z];
 //                                      # or {link: tool, position: ..., rpy_deg: ...}
 //       inserters: [rgbd]              # or [{module: rgbd, min_depth: 0.3}]

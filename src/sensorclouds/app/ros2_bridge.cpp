@@ -133,71 +133,279 @@ void TopicSource::drop(const std::string& why) {
     fmt::print(stderr, "ros2: {}: message dropped ({} so far): {}\n", options_.topic, n, why);
 }
 
+double convert_message(TopicMessage kind, const void* msg, const Device& device,
+                       const std::optional<ros2::ImageScale>& scale, OwnedFrame& f) {
+  const ros2::Header* header = nullptr;
+  switch (kind) {
+    case TopicMessage::point_cloud2: {
+      const auto& cloud = *static_cast<const ros2::PointCloud2*>(msg);
+      header = &cloud.header;
+      const ros2::CloudLayout layout = ros2::check_layout(cloud);
+      std::vector<FieldDecl> carried;
+      for (const FieldDecl& d : device.fields()) {
+        if (layout.find(d.name) != nullptr) carried.push_back(d);
+      }
+      if (carried.empty())
+        throw ros2::MessageError(
+            fmt::format("PointCloud2 with none of device '{}''s fields", device.name()));
+      ros2::to_frame(cloud, layout, carried, f);
+      if (device.kind() != FrameKind::points && f.width * f.height != f.count()) f.height = 1;
+      fill_missing(device, f, carried);
+      break;
+    }
+    case TopicMessage::laser_scan: {
+      const auto& scan = *static_cast<const ros2::LaserScan*>(msg);
+      header = &scan.header;
+      if (device.laser() && scan.ranges._length != device.laser()->beams)
+        throw ros2::MessageError(fmt::format("LaserScan with {} ranges; device '{}' has {} beams",
+                                             scan.ranges._length, device.name(),
+                                             device.laser()->beams));
+      ros2::to_frame(scan, f);
+      const FieldDecl carried[] = {{"range", FieldType::f32}};
+      fill_missing(device, f, carried);
+      break;
+    }
+    case TopicMessage::image: {
+      const auto& image = *static_cast<const ros2::Image*>(msg);
+      header = &image.header;
+      const FieldDecl* field = image_field(device);
+      if (field == nullptr)
+        throw ros2::MessageError(
+            fmt::format("device '{}' has no f32 field for an image's values", device.name()));
+      const ros2::ImageScale s =
+          scale ? *scale
+          : device.kind() == FrameKind::depth_image
+              ? ros2::depth_scale(image.encoding != nullptr ? image.encoding : "")
+              : ros2::ImageScale{};
+      if (const auto& k = device.intrinsics();
+          k && (image.width != k->width || image.height != k->height))
+        throw ros2::MessageError(fmt::format("Image of {} x {}; device '{}' is {} x {}",
+                                             image.width, image.height, device.name(), k->width,
+                                             k->height));
+      ros2::to_frame(image, field->name, s, f);
+      const FieldDecl carried[] = {*field};
+      fill_missing(device, f, carried);
+      break;
+    }
+  }
+  return ros2::seconds(header->stamp);
+}
+
 void TopicSource::on_message(const void* msg, double source_stamp_s) {
   received_.fetch_add(1, std::memory_order_relaxed);
   OwnedFrame& f = device_.frame_to_fill();
-  const ros2::Header* header = nullptr;
+  double stamp = 0.0;
   try {
-    switch (options_.message) {
-      case TopicMessage::point_cloud2: {
-        const auto& cloud = *static_cast<const ros2::PointCloud2*>(msg);
-        header = &cloud.header;
-        const ros2::CloudLayout layout = ros2::check_layout(cloud);
-        std::vector<FieldDecl> carried;
-        for (const FieldDecl& d : device_.fields()) {
-          if (layout.find(d.name) != nullptr) carried.push_back(d);
-        }
-        if (carried.empty())
-          throw ros2::MessageError(
-              fmt::format("PointCloud2 with none of device '{}''s fields", device_.name()));
-        ros2::to_frame(cloud, layout, carried, f);
-        if (device_.kind() != FrameKind::points && f.width * f.height != f.count()) f.height = 1;
-        fill_missing(device_, f, carried);
-        break;
-      }
-      case TopicMessage::laser_scan: {
-        const auto& scan = *static_cast<const ros2::LaserScan*>(msg);
-        header = &scan.header;
-        if (device_.laser() && scan.ranges._length != device_.laser()->beams)
-          throw ros2::MessageError(fmt::format("LaserScan with {} ranges; device '{}' has {} beams",
-                                               scan.ranges._length, device_.name(),
-                                               device_.laser()->beams));
-        ros2::to_frame(scan, f);
-        const FieldDecl carried[] = {{"range", FieldType::f32}};
-        fill_missing(device_, f, carried);
-        break;
-      }
-      case TopicMessage::image: {
-        const auto& image = *static_cast<const ros2::Image*>(msg);
-        header = &image.header;
-        const FieldDecl& field = *image_field(device_);
-        const ros2::ImageScale scale =
-            options_.scale ? *options_.scale
-            : device_.kind() == FrameKind::depth_image
-                ? ros2::depth_scale(image.encoding != nullptr ? image.encoding : "")
-                : ros2::ImageScale{};
-        if (const auto& k = device_.intrinsics();
-            k && (image.width != k->width || image.height != k->height))
-          throw ros2::MessageError(fmt::format("Image of {} x {}; device '{}' is {} x {}",
-                                               image.width, image.height, device_.name(), k->width,
-                                               k->height));
-        ros2::to_frame(image, field.name, scale, f);
-        const FieldDecl carried[] = {field};
-        fill_missing(device_, f, carried);
-        break;
-      }
-    }
+    stamp = convert_message(options_.message, msg, device_, options_.scale, f);
   } catch (const std::exception& e) {
     drop(e.what());
     return;
   }
-  const double stamp = header->stamp.sec != 0 || header->stamp.nanosec != 0
-                           ? ros2::seconds(header->stamp)
-                           : source_stamp_s;
+  if (stamp == 0.0) stamp = source_stamp_s;  // unstamped: when it was sent
   f.stamp_s = stamp - options_.epoch_s;
   f.sequence = ++sequence_;
   device_.publish();
   published_.fetch_add(1, std::memory_order_relaxed);
+}
+
+// ---- recordings ---------------------------------------------------------------------------
+
+namespace {
+
+// Decodes message bytes of a recording into the message type of `kind` and converts it.
+struct BagDecoder {
+  ros2::Owned<ros2::PointCloud2> cloud;
+  ros2::Owned<ros2::LaserScan> scan;
+  ros2::Owned<ros2::Image> image;
+  const void* decode(TopicMessage kind, std::span<const std::byte> bytes) {
+    switch (kind) {
+      case TopicMessage::point_cloud2:
+        cloud.decode(bytes);
+        return &*cloud;
+      case TopicMessage::laser_scan:
+        scan.decode(bytes);
+        return &*scan;
+      case TopicMessage::image:
+        image.decode(bytes);
+        return &*image;
+    }
+    return nullptr;
+  }
+};
+
+BagDecoder& decoder() {
+  thread_local BagDecoder d;  // reused: a recording's frames decode without allocating anew
+  return d;
+}
+
+}  // namespace
+
+BagSource::BagSource(BagSourceOptions options)
+    : options_(std::move(options)), bag_(std::make_unique<io::McapReader>(options_.file)) {
+  const std::string where = fmt::format("{}, topic {}", options_.file.string(), options_.topic);
+  const io::McapChannel* channel = bag_->channel(options_.topic);
+  if (channel == nullptr) {
+    std::string topics;
+    for (const auto& [id, c] : bag_->channels())
+      topics += fmt::format("{}{}", topics.empty() ? "" : ", ", c.topic);
+    throw std::invalid_argument(fmt::format("{}: no such topic (the recording has {})", where,
+                                            topics.empty() ? "none" : topics));
+  }
+  const io::McapSchema* schema = bag_->schema_of(*channel);
+  const std::string type = schema != nullptr ? schema->name : std::string();
+  if (type == "sensor_msgs/msg/PointCloud2") {
+    message_ = TopicMessage::point_cloud2;
+  } else if (type == "sensor_msgs/msg/LaserScan") {
+    message_ = TopicMessage::laser_scan;
+  } else if (type == "sensor_msgs/msg/Image") {
+    message_ = TopicMessage::image;
+  } else {
+    throw std::invalid_argument(fmt::format(
+        "{}: its messages are '{}'; SensorClouds reads sensor_msgs/msg/PointCloud2, LaserScan "
+        "and Image",
+        where, type.empty() ? "of no schema" : type));
+  }
+  if (channel->message_encoding != "cdr")
+    throw std::invalid_argument(
+        fmt::format("{}: encoded as '{}', not ROS 2's cdr", where, channel->message_encoding));
+  const auto all = bag_->messages();
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i].channel == channel->id) messages_.push_back(i);
+  }
+  // The device as the recording describes it: the first message that converts.
+  std::optional<PinholeIntrinsics> k;
+  if (!options_.camera_info.empty()) {
+    const io::McapChannel* ci = bag_->channel(options_.camera_info);
+    if (ci == nullptr)
+      throw std::invalid_argument(
+          fmt::format("{}: no topic {}", options_.file.string(), options_.camera_info));
+    for (const io::McapMessageRef& m : all) {
+      if (m.channel != ci->id) continue;
+      try {
+        ros2::Owned<ros2::CameraInfo> info;
+        info.decode(bag_->read(m));
+        k = ros2::intrinsics(*info);
+        break;
+      } catch (const std::exception&) {
+        continue;  // the next one
+      }
+    }
+    if (!k)
+      throw std::invalid_argument(fmt::format("{}: no CameraInfo on {} gives a camera",
+                                              options_.file.string(), options_.camera_info));
+  }
+  std::string first_error;
+  for (std::size_t j = 0; j < messages_.size() && geometry_.fields.empty(); ++j) {
+    try {
+      const void* msg = decoder().decode(message_, bag_->read(all[messages_[j]]));
+      switch (message_) {
+        case TopicMessage::point_cloud2:
+          geometry_.kind = FrameKind::points;
+          geometry_.fields =
+              ros2::check_layout(*static_cast<const ros2::PointCloud2*>(msg)).frame_fields();
+          break;
+        case TopicMessage::laser_scan:
+          geometry_.kind = FrameKind::laser_scan;
+          geometry_.laser = ros2::laser_geometry(*static_cast<const ros2::LaserScan*>(msg));
+          geometry_.fields = {{"range", FieldType::f32}};
+          break;
+        case TopicMessage::image: {
+          const auto& image = *static_cast<const ros2::Image*>(msg);
+          geometry_.kind = options_.field == "depth" ? FrameKind::depth_image : FrameKind::image;
+          geometry_.fields = {{options_.field, FieldType::f32}};
+          geometry_.intrinsics = k;
+          if (k && (k->width != image.width || k->height != image.height))
+            throw std::invalid_argument(fmt::format("{}: images of {} x {}, but {} says {} x {}",
+                                                    where, image.width, image.height,
+                                                    options_.camera_info, k->width, k->height));
+          break;
+        }
+      }
+    } catch (const std::invalid_argument&) {
+      throw;
+    } catch (const std::exception& e) {
+      if (first_error.empty()) first_error = e.what();
+    }
+  }
+  if (geometry_.fields.empty())
+    throw std::invalid_argument(fmt::format("{}: none of its {} messages converts{}{}", where,
+                                            messages_.size(), first_error.empty() ? "" : ": ",
+                                            first_error));
+  if (messages_.size() >= 2) {
+    // In nanoseconds: seconds since 1970 in a double keep only a few hundred nanoseconds.
+    std::vector<std::int64_t> gaps;
+    const auto ns = [&](std::size_t j) {
+      return static_cast<std::int64_t>(bag_->messages()[messages_[j]].log_time_ns);
+    };
+    for (std::size_t j = 1; j < messages_.size(); ++j) gaps.push_back(ns(j) - ns(j - 1));
+    std::nth_element(gaps.begin(), gaps.begin() + static_cast<std::ptrdiff_t>(gaps.size() / 2),
+                     gaps.end());
+    if (gaps[gaps.size() / 2] > 0) rate_hz_ = 1e9 / static_cast<double>(gaps[gaps.size() / 2]);
+  }
+}
+
+BagSource::~BagSource() = default;
+
+double BagSource::time_of(std::size_t j) const {
+  return static_cast<double>(bag_->messages()[messages_[j]].log_time_ns) * 1e-9;
+}
+
+std::string BagSource::describe() const {
+  return fmt::format("ROS 2 recording {}, topic {} ({}, {} messages{}){}", options_.file.string(),
+                     options_.topic, name_of(message_), messages_.size(),
+                     rate_hz_ ? fmt::format(", {:.3g} Hz", *rate_hz_) : "",
+                     bag_->damage().empty() ? "" : fmt::format("; {}", bag_->damage()));
+}
+
+std::optional<double> BagSource::next_time() const {
+  if (next_ >= messages_.size()) return std::nullopt;
+  if (!options_.loop || messages_.size() < 2) return time_of(next_);
+  const double span = time_of(messages_.size() - 1) - time_of(0) + 1.0 / rate_hz_.value_or(10.0);
+  return time_of(next_) + static_cast<double>(loops_) * span;
+}
+
+void BagSource::publish_next(Device& device) {
+  if (next_ >= messages_.size()) return;
+  const double due = *next_time();
+  const io::McapMessageRef& ref = bag_->messages()[messages_[next_]];
+  ++next_;
+  if (next_ == messages_.size() && options_.loop) {
+    next_ = 0;
+    ++loops_;
+  }
+  ++counts_.received;
+  OwnedFrame& f = device.frame_to_fill();
+  double stamp = 0.0;
+  try {
+    const void* msg = decoder().decode(message_, bag_->read(ref));
+    stamp = convert_message(message_, msg, device, options_.scale, f);
+  } catch (const std::exception& e) {
+    ++counts_.dropped;
+    counts_.last_error = e.what();
+    if (counts_.dropped == 1 || counts_.dropped % 100 == 0)
+      fmt::print(stderr, "ros2: {} in {}: message dropped ({} so far): {}\n", options_.topic,
+                 options_.file.string(), counts_.dropped, e.what());
+    return;
+  }
+  const double shift = due - time_of(next_ == 0 ? messages_.size() - 1 : next_ - 1);
+  f.stamp_s = (stamp != 0.0 ? stamp : static_cast<double>(ref.log_time_ns) * 1e-9) + shift;
+  f.sequence = ++sequence_;
+  device.publish();
+  ++counts_.published;
+}
+
+void BagSource::skip_to(double t) {
+  for (std::optional<double> n = next_time(); n && *n < t; n = next_time()) {
+    ++next_;
+    if (next_ == messages_.size() && options_.loop) {
+      next_ = 0;
+      ++loops_;
+    }
+  }
+}
+
+TopicCounts BagSource::counts() const {
+  return counts_;
 }
 
 // ---- publishing ---------------------------------------------------------------------------

@@ -12,6 +12,7 @@
 #include <array>
 #include <atomic>
 #include <condition_variable>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -19,6 +20,7 @@
 #include <thread>
 
 #include "sensorclouds/app/sources.hpp"
+#include "sensorclouds/io/mcap.hpp"
 #include "sensorclouds/robot/robot_connection.hpp"
 #include "sensorclouds/ros2/convert.hpp"
 #include "sensorclouds/ros2/dds.hpp"
@@ -40,6 +42,12 @@ struct TopicSourceOptions {
   /// Images: how pixel values become the device's field (depth: from the encoding).
   std::optional<ros2::ImageScale> scale;
 };
+
+/// Converts a message of this kind into `frame` for `device` (its fields: those the message lacks
+/// are NaN or 0), with the checks of ros2/convert.hpp and the device's size (beams, pixels).
+/// Returns the header's stamp (0: unstamped); throws ros2::MessageError (or CdrError) saying why.
+double convert_message(TopicMessage kind, const void* msg, const Device& device,
+                       const std::optional<ros2::ImageScale>& scale, OwnedFrame& frame);
 
 /// Counts of a topic source, for status lines and tests.
 struct TopicCounts {
@@ -76,6 +84,52 @@ class TopicSource final : public Source {
   std::string last_error_;
   std::uint64_t sequence_ = 0;
   std::unique_ptr<ros2::RawReader> reader_;
+};
+
+/// A topic of a ROS 2 recording (a rosbag2 in MCAP, chunks uncompressed, zstd or lz4): its
+/// messages in the file's order, message j due at its log time (seconds on the recording's
+/// clock), each converted as a TopicSource converts it (the frame's stamp is the header's, the
+/// log time where the header has none). What the device is comes from the recording: a
+/// PointCloud2's fields (its first message's), a LaserScan's geometry (its first message's),
+/// an Image's size and the camera from `camera_info`'s first message. A message that does not
+/// decode or convert is dropped, counted and explained; a recording cut short plays what it
+/// has (describe() says where it stops).
+struct BagSourceOptions {
+  std::filesystem::path file;
+  std::string topic;
+  std::string camera_info;      // an Image topic's CameraInfo topic in the recording, if any
+  std::string field = "depth";  // an Image's values become this field
+  std::optional<ros2::ImageScale> scale;
+  bool loop = false;
+};
+
+class BagSource final : public Source {
+ public:
+  /// Throws std::invalid_argument naming the file and topic: no such topic (listing those
+  /// there), a type SensorClouds does not read, not CDR, no message that converts.
+  explicit BagSource(BagSourceOptions options);
+  ~BagSource() override;
+  const SourceGeometry& geometry() const { return geometry_; }
+  std::string describe() const override;
+  std::optional<double> next_time() const override;
+  std::optional<double> rate_hz() const override { return rate_hz_; }
+  void publish_next(Device& device) override;
+  void skip_to(double t) override;
+  TopicCounts counts() const;
+  std::size_t message_count() const { return messages_.size(); }
+
+ private:
+  double time_of(std::size_t j) const;
+  BagSourceOptions options_;
+  std::unique_ptr<io::McapReader> bag_;
+  TopicMessage message_ = TopicMessage::point_cloud2;
+  std::vector<std::size_t> messages_;  // the topic's, indices into the reader's messages
+  SourceGeometry geometry_;
+  std::optional<double> rate_hz_;
+  std::size_t next_ = 0;
+  std::uint64_t loops_ = 0;
+  std::uint64_t sequence_ = 0;
+  TopicCounts counts_;
 };
 
 /// Publishes a device's frames under `topic` (and `topic`'s camera_info beside an image:

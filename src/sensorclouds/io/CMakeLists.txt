@@ -1,5 +1,5 @@
-# sc_io: reading and writing point cloud files (PCD v0.7, PLY), depth image sequences and frame
-# logs.
+# sc_io: reading and writing point cloud files (PCD v0.7, PLY), depth image sequences, frame
+# logs and MCAP recordings.
 add_library(sc_io
   file_access.cpp
   pcd.cpp
@@ -18,6 +18,7 @@ add_library(sc_io
   depth_images_tiff.cpp
   depth_images_xml.cpp
   frame_log.cpp
+  mcap.cpp
   world_file.cpp)
 target_include_directories(sc_io PUBLIC ${PROJECT_SOURCE_DIR}/src)
 
@@ -37,4 +38,9 @@ find_package(TIFF REQUIRED)
 find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(fmt REQUIRED)
-target_link_libraries(sc_io PUBLIC sc_core PRIVATE sc_flags ${SC_LZF_TARGET} TIFF::TIFF PNG::PNG ZLIB::ZLIB fmt::fmt)
+# MCAP chunks: zstd and LZ4 frames (Debian's libzstd-dev, liblz4-dev; pkg-config files).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SC_ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(SC_LZ4 REQUIRED IMPORTED_TARGET liblz4)
+target_link_libraries(sc_io PUBLIC sc_core PRIVATE sc_flags ${SC_LZF_TARGET} TIFF::TIFF PNG::PNG ZLIB::ZLIB fmt::fmt
+                      PkgConfig::SC_ZSTD PkgConfig::SC_LZ4)
