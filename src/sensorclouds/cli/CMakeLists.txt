@@ -22,7 +22,7 @@ endif()
 
 # `sensorclouds bench`: the peers are optional (peers/, configured after this folder, builds what
 # it finds), hence the generator expressions.
-add_library(sc_cli_bench STATIC bench_cell.cpp bench_monitor.cpp bench_view.cpp bench_command.cpp bench_icp.cpp
+add_library(sc_cli_bench STATIC bench_cell.cpp bench_dds.cpp bench_monitor.cpp bench_view.cpp bench_command.cpp bench_icp.cpp
                                 bench_occupancy.cpp bench_progress.cpp bench_report.cpp
                                 bench_workloads.cpp)
 target_link_libraries(sc_cli_bench PUBLIC sc_cli_lib

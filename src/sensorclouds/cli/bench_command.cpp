@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "sensorclouds/cli/alloc_counter.hpp"
+#include "sensorclouds/cli/bench_dds.hpp"
 #include "sensorclouds/cli/bench_report.hpp"
 #include "sensorclouds/cli/bench_workloads.hpp"
 #include "sensorclouds/cli/commands.hpp"
@@ -78,6 +79,14 @@ Command add_bench(CLI::App& app) {
     }
     return status;
   };
+}
+
+Command add_bench_dds_peer(CLI::App& app) {
+  auto args = std::make_shared<std::vector<std::string>>();
+  CLI::App* sub = app.add_subcommand("bench-dds-peer", "the DDS bench's publisher process");
+  sub->group("");  // hidden: `bench dds` starts it
+  sub->add_option("args", *args)->required();
+  return [args] { return run_dds_peer(*args); };
 }
 
 }  // namespace sc::cli

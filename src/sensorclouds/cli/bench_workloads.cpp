@@ -17,6 +17,7 @@
 
 #include "sensorclouds/cli/alloc_counter.hpp"
 #include "sensorclouds/cli/bench_cell.hpp"
+#include "sensorclouds/cli/bench_dds.hpp"
 #include "sensorclouds/cli/bench_icp.hpp"
 #include "sensorclouds/cli/bench_modules.hpp"
 #include "sensorclouds/cli/bench_monitor.hpp"
@@ -49,7 +50,7 @@ namespace {
 
 constexpr std::string_view kWorkloads[] = {
     "insert-small",  "insert-full", "occupancy", "process-active", "process-dense", "cell-cycle",
-    "monitor-cycle", "scale",       "icp",       "view",
+    "monitor-cycle", "scale",       "icp",       "view",           "dds",
 };
 
 constexpr double kResolution = 0.025;
@@ -365,6 +366,10 @@ class Bench {
         scale(report);
       } else if (w == "icp") {
         report.workloads.push_back(icp_workload(reps(20), *progress_, report.targets));
+      } else if (w == "dds") {
+        for (WorkloadResult& r : dds_workloads(o_.reps > 0 ? o_.reps : kDdsLatencyMessages,
+                                               kDdsStreamS, *progress_, report.targets))
+          report.workloads.push_back(std::move(r));
       } else if (w == "view") {
         for (WorkloadResult& r : view_workloads(kMonitorWarmup, reps(240), kViewRounds, kViewStallS,
                                                 *progress_, report.targets))
@@ -404,6 +409,7 @@ class Bench {
       s += kMonitorScanEstimateS + 2 * (reps(600) + kMonitorWarmup) * kMonitorCycleEstimateS;
     if (selected("scale")) s += scale_plan_s();
     if (selected("icp")) s += (reps(20) + 1) * kIcpStartEstimateS;
+    if (selected("dds")) s += 2 * (reps(kDdsLatencyMessages) * 0.1 + 1.0) + kDdsStreamS + 3.0;
     if (selected("view")) {
       s += kMonitorScanEstimateS + kViewStallS +
            2 * kViewRounds * (reps(240) + kMonitorWarmup) / 30.0;

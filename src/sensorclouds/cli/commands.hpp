@@ -27,5 +27,7 @@ Command add_validate(CLI::App& app);
 Command add_node(CLI::App& app);
 /// `sensorclouds bench`: our cycle against PCL and OctoMap (bench_command.cpp).
 Command add_bench(CLI::App& app);
+/// The DDS bench's publisher, a process `bench dds` starts (hidden).
+Command add_bench_dds_peer(CLI::App& app);
 
 }  // namespace sc::cli

@@ -25,9 +25,10 @@ int main(int argc, char** argv) {
       "Run 'sensorclouds COMMAND --help' for a command's options.");
   app.require_subcommand(1);
   std::map<CLI::App*, sc::cli::Command> commands;
-  for (auto add : {sc::cli::add_demo, sc::cli::add_scan, sc::cli::add_monitor, sc::cli::add_node,
-                   sc::cli::add_validate, sc::cli::add_run, sc::cli::add_replay,
-                   sc::cli::add_describe, sc::cli::add_voxelize, sc::cli::add_bench}) {
+  for (auto add :
+       {sc::cli::add_demo, sc::cli::add_scan, sc::cli::add_monitor, sc::cli::add_node,
+        sc::cli::add_validate, sc::cli::add_run, sc::cli::add_replay, sc::cli::add_describe,
+        sc::cli::add_voxelize, sc::cli::add_bench, sc::cli::add_bench_dds_peer}) {
     CLI::App* before = app.get_subcommands({}).empty() ? nullptr : app.get_subcommands({}).back();
     sc::cli::Command run = add(app);
     CLI::App* sub = app.get_subcommands({}).back();

@@ -68,9 +68,14 @@ std::string loopback_config() {
   <General>
     <Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>
     <AllowMulticast>false</AllowMulticast>
-    <MaxMessageSize>65000B</MaxMessageSize>
-    <FragmentSize>62000B</FragmentSize>
+    <MaxMessageSize>65500B</MaxMessageSize>
+    <FragmentSize>65000B</FragmentSize>
   </General>
+  <Internal>
+    <SocketReceiveBufferSize min="default" max="8MB"/>
+    <SocketSendBufferSize min="default" max="8MB"/>
+    <Watermarks><WhcHigh>64MB</WhcHigh></Watermarks>
+  </Internal>
   <Discovery>
     <ParticipantIndex>auto</ParticipantIndex>
     <MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>
