@@ -36,3 +36,5 @@ target_compile_definitions(sc_fastdds_test PRIVATE SC_FASTDDS_PEER="$<TARGET_FIL
 add_dependencies(sc_fastdds_test sc_fastdds_peer)
 
 sc_add_test(sc_bag_source_test SOURCES bag_source_test.cpp LIBS sc_app)
+
+sc_add_test(sc_ros2_outputs_test SOURCES outputs_test.cpp LIBS sc_app)

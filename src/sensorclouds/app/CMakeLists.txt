@@ -20,6 +20,7 @@ add_library(sc_app
   recorder.cpp
   registry.cpp
   ros2_bridge.cpp
+  ros2_outputs.cpp
   runner.cpp
   scan.cpp
   scan_icp.cpp

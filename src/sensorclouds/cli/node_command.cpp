@@ -20,6 +20,7 @@
 #include "sensorclouds/app/application.hpp"
 #include "sensorclouds/app/embedded_cell.hpp"
 #include "sensorclouds/app/ros2_bridge.hpp"
+#include "sensorclouds/app/ros2_outputs.hpp"
 #include "sensorclouds/cli/commands.hpp"
 #include "sensorclouds/cli/status_line.hpp"
 
@@ -201,6 +202,8 @@ Command add_node(CLI::App& app) {
   o->dds.add(*monitor);
   add_live_options(*monitor, o->live);
   monitor->footer(
+      "It publishes /sensorclouds/voxels and /sensorclouds/roi (PointCloud2, 5 Hz), "
+      "/sensorclouds/safety (sensorclouds_msgs/SafetyState, every cycle) and /diagnostics.\n"
       "A silent sensor node makes its frames stale: the monitor stops the arm (sensor_stale).\n"
       "Example:\n  sensorclouds node monitor --duration 30 --epoch 1766412000 --view");
 
@@ -264,8 +267,14 @@ Command add_node(CLI::App& app) {
     fmt::print("{}", application->describe());
     fmt::print("2. monitoring from DDS domain {}; data time 0 is {} (--epoch {:.0f})\n",
                participant->domain(), utc(epoch), epoch);
+    app::Ros2OutputOptions out;
+    out.epoch_s = epoch;
+    app::Ros2Outputs outputs(*application, *participant, out);
     LiveOptions live = o->live;
     live.start_time_s = now_s() - epoch;
+    live.on_cycle = [&](const app::Application& a, const app::CycleReport& r) {
+      outputs.on_cycle(a, r);
+    };
     return run_live(*application, live);
   };
 }

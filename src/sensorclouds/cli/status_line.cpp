@@ -223,6 +223,7 @@ int run_live(app::Application& a, const LiveOptions& o) {
   if (o.view.enabled()) view.emplace(a, o.view);
   r.on_cycle = [&](const app::Application& ap, const app::CycleReport& report) {
     if (view) view->on_cycle(ap, report);
+    if (o.on_cycle) o.on_cycle(ap, report);
     found.add(report);
     if (const safety::Monitor* m = ap.monitor()) {
       track.add(*m, report.stamp_s());

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -34,6 +35,8 @@ struct LiveOptions {
   ViewOptions view;  // --view
   /// The first cycle's data time (app::RunOptions::start_time_s): a node fed by topics.
   std::optional<double> start_time_s;
+  /// Also after every cycle (outputs of the caller's own, like a node's DDS outputs).
+  std::function<void(const app::Application&, const app::CycleReport&)> on_cycle;
 };
 void add_live_options(CLI::App& sub, LiveOptions& options);
 /// What the live options change in loading (threads).
