@@ -19,19 +19,12 @@
 #include "sensorclouds/app/runner.hpp"
 #include "sensorclouds/io/mcap.hpp"
 #include "sensorclouds/ros2/cdr.hpp"
+#include "tests/ros2/ros2_test_support.hpp"
 
 namespace sc::app {
 namespace {
 
 using ::testing::HasSubstr;
-
-std::vector<std::byte> read_bytes(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::vector<char> c((std::istreambuf_iterator<char>(in)), {});
-  std::vector<std::byte> b(c.size());
-  if (!c.empty()) std::memcpy(b.data(), c.data(), c.size());
-  return b;
-}
 
 constexpr std::uint64_t kT0 = 1714506077'000'000'000ull;
 
@@ -41,8 +34,8 @@ struct Bag {
   std::filesystem::path file = dir / "bag.mcap";
   Bag() {
     std::filesystem::create_directories(dir);
-    const std::vector<std::byte> lidar =
-        read_bytes(std::filesystem::path(SC_SHARED_DATA_DIR) / "ros2/lidar_pointcloud2.cdr");
+    const std::vector<std::byte> lidar = test::read_file_bytes(
+        std::filesystem::path(SC_SHARED_DATA_DIR) / "ros2/lidar_pointcloud2.cdr");
     io::McapWriter w(file, "ros2", "zstd", 1 << 20);
     const auto cs = w.add_schema("sensor_msgs/msg/PointCloud2", "ros2msg", "");
     const auto ss = w.add_schema("sensor_msgs/msg/LaserScan", "ros2msg", "");
@@ -143,7 +136,7 @@ TEST(BagSource, TopicsOfOtherTypesOrNoneAreRefusedNamingTheFile) {
 
 TEST(BagSource, ATruncatedRecordingPlaysWhatItHas) {
   const Bag bag;
-  std::vector<std::byte> b = read_bytes(bag.file);
+  std::vector<std::byte> b = test::read_file_bytes(bag.file);
   // Its closing records cut off (no closing magic): every message is there.
   b.resize(b.size() - 20);
   const auto write = [&] {

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "tests/ros2/peer_cloud.hpp"
+#include "tests/ros2/ros2_test_support.hpp"
 
 extern char** environ;
 
@@ -23,11 +24,6 @@ namespace sc::ros2 {
 namespace {
 
 using namespace std::chrono_literals;
-
-// A domain of this test process's own, so that parallel tests do not meet.
-std::uint32_t test_domain() {
-  return 1 + static_cast<std::uint32_t>(getpid()) % 200;
-}
 
 TEST(Ros2Dds, TopicNamesAreRos2s) {
   EXPECT_EQ(dds_topic_name("/points"), "rt/points");
@@ -57,8 +53,8 @@ struct Received {
 };
 
 TEST(Ros2Dds, CloudsArriveWholeBetweenParticipantsOfOneProcess) {
-  Participant a({test_domain(), {}});
-  Participant b({test_domain(), {}});
+  Participant a({test::test_domain(), {}});
+  Participant b({test::test_domain(), {}});
   Received got;
   Reader<PointCloud2> reader(b, "/in_process", default_qos(),
                              [&](const PointCloud2& m, double) { got.add(m); });
@@ -77,7 +73,7 @@ TEST(Ros2Dds, CloudsArriveWholeBetweenParticipantsOfOneProcess) {
 }
 
 TEST(Ros2Dds, LargeCloudsFromAnotherProcessArriveWholeOverLoopback) {
-  const std::uint32_t domain = test_domain();
+  const std::uint32_t domain = test::test_domain();
   Participant p({domain, {}});
   Received got;
   Qos qos = default_qos();

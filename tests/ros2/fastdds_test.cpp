@@ -18,6 +18,7 @@
 
 #include "sensorclouds/app/ros2_bridge.hpp"
 #include "tests/ros2/peer_cloud.hpp"
+#include "tests/ros2/ros2_test_support.hpp"
 
 extern char** environ;
 
@@ -25,10 +26,6 @@ namespace sc::app {
 namespace {
 
 using namespace std::chrono_literals;
-
-std::uint32_t test_domain() {
-  return 1 + static_cast<std::uint32_t>(getpid()) % 200;
-}
 
 pid_t spawn(std::vector<std::string> args) {
   std::vector<char*> argv;
@@ -55,7 +52,7 @@ int finish(pid_t pid, std::chrono::seconds limit) {
 }
 
 TEST(FastDds, ItsCloudsAndScansBecomeOurFramesValueForValue) {
-  const std::uint32_t domain = test_domain();
+  const std::uint32_t domain = test::test_domain();
   auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{domain, {}});
   Device cloud_dev("lidar", {{"x", FieldType::f32},
                              {"y", FieldType::f32},
@@ -117,7 +114,7 @@ TEST(FastDds, ItsCloudsAndScansBecomeOurFramesValueForValue) {
 }
 
 TEST(FastDds, ItReadsOurCloudFieldForFieldAndByteForByte) {
-  const std::uint32_t domain = test_domain();
+  const std::uint32_t domain = test::test_domain();
   ros2::Participant p({domain, {}});
   ros2::Writer<ros2::PointCloud2> writer(p, "/sensorclouds/voxels", ros2::default_qos());
   const std::size_t n = 5000;

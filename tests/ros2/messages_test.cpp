@@ -20,20 +20,12 @@
 #include "sensorclouds/ros2/cdr.hpp"
 #include "sensorclouds/ros2/convert.hpp"
 #include "sensorclouds/ros2/point_cloud2.hpp"
+#include "tests/ros2/ros2_test_support.hpp"
 
 namespace sc::ros2 {
 namespace {
 
 using ::testing::HasSubstr;
-
-std::vector<std::byte> read_bytes(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  EXPECT_TRUE(in) << p;
-  std::vector<char> c((std::istreambuf_iterator<char>(in)), {});
-  std::vector<std::byte> b(c.size());
-  std::memcpy(b.data(), c.data(), c.size());
-  return b;
-}
 
 const std::filesystem::path kLidar =
     std::filesystem::path(SC_SHARED_DATA_DIR) / "ros2/lidar_pointcloud2.cdr";
@@ -46,7 +38,7 @@ T raw(const std::vector<std::byte>& b, std::size_t at) {
 }
 
 TEST(Ros2Cdr, TheRealLidarCloudDecodesAndReencodesByteForByte) {
-  const std::vector<std::byte> wire = read_bytes(kLidar);
+  const std::vector<std::byte> wire = test::read_file_bytes(kLidar);
   ASSERT_EQ(wire.size(), 1664200u);
   Owned<PointCloud2> cloud;
   cloud.decode(wire);
@@ -66,7 +58,7 @@ TEST(Ros2Cdr, TheRealLidarCloudDecodesAndReencodesByteForByte) {
 }
 
 TEST(Ros2Cdr, TheRealLidarCloudBecomesAFrameFieldForField) {
-  const std::vector<std::byte> wire = read_bytes(kLidar);
+  const std::vector<std::byte> wire = test::read_file_bytes(kLidar);
   Owned<PointCloud2> cloud;
   cloud.decode(wire);
   const CloudLayout layout = check_layout(*cloud);
@@ -277,7 +269,7 @@ TEST(Ros2Cdr, BigEndianCdrDecodesToTheSameMessage) {
 // Every prefix of a real message is refused with a message naming the type; nothing is read
 // past the end (the address sanitizer build runs this too).
 TEST(Ros2Cdr, TruncatedAndCorruptBytesAreRefusedWithTheReason) {
-  std::vector<std::byte> wire = read_bytes(kLidar);
+  std::vector<std::byte> wire = test::read_file_bytes(kLidar);
   Owned<PointCloud2> cloud;
   for (std::size_t n : {std::size_t{0}, std::size_t{3}, std::size_t{4}, std::size_t{20},
                         std::size_t{200}, wire.size() / 2, wire.size() - 5}) {

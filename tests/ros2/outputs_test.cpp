@@ -19,6 +19,7 @@
 #include "sensorclouds/app/runner.hpp"
 #include "sensorclouds/ros2/cdr.hpp"
 #include "sensorclouds/ros2/point_cloud2.hpp"
+#include "tests/ros2/ros2_test_support.hpp"
 
 namespace sc::app {
 namespace {
@@ -52,25 +53,12 @@ bool model_bytes(const Pipeline& p, const std::string& name, FieldType t, VoxelI
   return false;
 }
 
-std::uint32_t test_domain() {
-  return 1 + static_cast<std::uint32_t>(getpid()) % 200;
-}
-
-template <class F>
-bool eventually(F&& done) {
-  for (int i = 0; i < 500; ++i) {
-    if (done()) return true;
-    std::this_thread::sleep_for(10ms);
-  }
-  return done();
-}
-
 TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
   LoadOptions l;
   const auto app =
       Application::load_text(std::string(embedded_monitor_yaml()), "monitor.yaml", ".", l);
-  ros2::Participant ours({test_domain(), {}});
-  ros2::Participant theirs({test_domain(), {}});
+  ros2::Participant ours({test::test_domain(), {}});
+  ros2::Participant theirs({test::test_domain(), {}});
   std::mutex mutex;
   std::map<std::uint64_t, std::vector<std::byte>> clouds;  // by stamp in ns: the raw message
   std::vector<std::pair<double, std::uint8_t>> states;
@@ -93,7 +81,7 @@ TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
   o.epoch_s = 1000.0;
   Ros2Outputs outputs(*app, ours, o);
   // Let discovery finish (sensor-data QoS: what goes out before it is not kept).
-  ASSERT_TRUE(eventually([&] { return voxels.matched() > 0 && safety.matched() > 0; }));
+  ASSERT_TRUE(test::eventually([&] { return voxels.matched() > 0 && safety.matched() > 0; }));
   std::this_thread::sleep_for(300ms);
   RunOptions r;
   r.stepped = true;
@@ -102,12 +90,12 @@ TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
   r.on_cycle = [&](const Application& a, const CycleReport& report) {
     outputs.on_cycle(a, report);
     // Wait for this cycle's messages to go out, so that none is skipped.
-    eventually([&] { return outputs.stats().states > sent; });
+    test::eventually([&] { return outputs.stats().states > sent; });
     sent = outputs.stats().states;
   };
   run(*app, r);
   ASSERT_EQ(outputs.stats().skipped, 0u);
-  ASSERT_TRUE(eventually([&] {
+  ASSERT_TRUE(test::eventually([&] {
     std::lock_guard lock(mutex);
     return states.size() == 12u && clouds.size() == 12u;
   }));

@@ -13,6 +13,7 @@
 #include "sensorclouds/app/ros2_bridge.hpp"
 #include "sensorclouds/app/runner.hpp"
 #include "tests/ros2/peer_cloud.hpp"
+#include "tests/ros2/ros2_test_support.hpp"
 
 namespace sc::app {
 namespace {
@@ -20,26 +21,13 @@ namespace {
 using namespace std::chrono_literals;
 using ::testing::HasSubstr;
 
-std::uint32_t test_domain() {
-  return 1 + static_cast<std::uint32_t>(getpid()) % 200;
-}
-
-template <class F>
-bool eventually(F&& done) {
-  for (int i = 0; i < 500; ++i) {
-    if (done()) return true;
-    std::this_thread::sleep_for(10ms);
-  }
-  return done();
-}
-
 template <class W>
 void wait_matched(const W& w) {
-  ASSERT_TRUE(eventually([&] { return w.matched() > 0; }));
+  ASSERT_TRUE(test::eventually([&] { return w.matched() > 0; }));
 }
 
 TEST(TopicSource, CloudsBecomeFramesAndBadLayoutsAreDroppedWithTheirReason) {
-  auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{test_domain(), {}});
+  auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{test::test_domain(), {}});
   Device dev("lidar", {{"x", FieldType::f32},
                        {"y", FieldType::f32},
                        {"z", FieldType::f32},
@@ -57,7 +45,7 @@ TEST(TopicSource, CloudsBecomeFramesAndBadLayoutsAreDroppedWithTheirReason) {
   cloud.fill(7);
   cloud.msg.header.stamp = {123, 500000000};
   w.write(cloud.msg);
-  ASSERT_TRUE(eventually([&] { return source.counts().published == 1; }));
+  ASSERT_TRUE(test::eventually([&] { return source.counts().published == 1; }));
   const std::optional<PointFrame> f = dev.take();
   ASSERT_TRUE(f);
   EXPECT_EQ(f->count, 500u);
@@ -77,7 +65,7 @@ TEST(TopicSource, CloudsBecomeFramesAndBadLayoutsAreDroppedWithTheirReason) {
   ros2::PointCloud2 none = cloud.msg;
   none.fields._length = 0;
   w.write(none);
-  ASSERT_TRUE(eventually([&] { return source.counts().dropped == 2; }));
+  ASSERT_TRUE(test::eventually([&] { return source.counts().dropped == 2; }));
   const TopicCounts c = source.counts();
   EXPECT_EQ(c.received, 3u);
   EXPECT_EQ(c.published, 1u);
@@ -86,7 +74,7 @@ TEST(TopicSource, CloudsBecomeFramesAndBadLayoutsAreDroppedWithTheirReason) {
 }
 
 TEST(TopicSource, ScansAndImagesThatDoNotFitTheDeviceAreDropped) {
-  auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{test_domain(), {}});
+  auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{test::test_domain(), {}});
   Device laser("laser", {{"range", FieldType::f32}});
   laser.set_kind(FrameKind::laser_scan).set_laser({-1.0, 0.5, 5, 0.1, 10.0});
   TopicSource scans(
@@ -111,7 +99,7 @@ TEST(TopicSource, ScansAndImagesThatDoNotFitTheDeviceAreDropped) {
   ws.write(scan);
   scan.ranges._length = 4;  // one beam short
   ws.write(scan);
-  ASSERT_TRUE(eventually([&] { return scans.counts().received == 2; }));
+  ASSERT_TRUE(test::eventually([&] { return scans.counts().received == 2; }));
   EXPECT_EQ(scans.counts().published, 1u);
   EXPECT_THAT(scans.counts().last_error,
               HasSubstr("LaserScan with 4 ranges; device 'laser' has 5"));
@@ -142,7 +130,7 @@ TEST(TopicSource, ScansAndImagesThatDoNotFitTheDeviceAreDropped) {
   ros2::Image colour = img;
   colour.encoding = rgb8;
   wi.write(colour);
-  ASSERT_TRUE(eventually([&] { return images.counts().received == 3; }));
+  ASSERT_TRUE(test::eventually([&] { return images.counts().received == 3; }));
   EXPECT_EQ(images.counts().published, 1u);
   EXPECT_EQ(images.counts().dropped, 2u);
   EXPECT_THAT(images.counts().last_error, HasSubstr("not 'rgb8'"));
@@ -159,7 +147,7 @@ TEST(TopicSource, ScansAndImagesThatDoNotFitTheDeviceAreDropped) {
 }
 
 TEST(TopicSource, ALaserTopicForADeviceThatIsNoLaserIsRefused) {
-  auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{test_domain(), {}});
+  auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{test::test_domain(), {}});
   Device dev("cam", {{"depth", FieldType::f32}});
   dev.set_kind(FrameKind::depth_image);
   EXPECT_THROW(TopicSource(p, dev,
@@ -173,7 +161,7 @@ TEST(TopicSource, ALaserTopicForADeviceThatIsNoLaserIsRefused) {
 }
 
 TEST(TopicSource, AStepRunRefusesADeviceFedByATopic) {
-  auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{test_domain(), {}});
+  auto p = std::make_shared<ros2::Participant>(ros2::ParticipantOptions{test::test_domain(), {}});
   LoadOptions l;
   l.replace_source = [&](Device& d, std::unique_ptr<Source> original) -> std::unique_ptr<Source> {
     return std::make_unique<TopicSource>(

@@ -4,10 +4,6 @@
 // leaves and the arm resumes.
 #include <fmt/core.h>
 
-#include <filesystem>
-#include <system_error>
-#include <unistd.h>
-
 #include "sensorclouds/app/application.hpp"
 #include "sensorclouds/app/embedded_cell.hpp"
 #include "sensorclouds/cli/commands.hpp"
@@ -33,26 +29,12 @@ Command add_demo(CLI::App& app) {
       "  sensorclouds demo --as-fast-as-possible --duration 30\n"
       "Step by step with files: sensorclouds scan / sensorclouds monitor (see their --help).");
   return [o] {
-    const std::string text(app::embedded_monitor_yaml());
-    const std::filesystem::path world =
-        std::filesystem::temp_directory_path() / fmt::format("sensorclouds-demo-{}.scw", ::getpid());
-    struct Remove {
-      std::filesystem::path p;
-      ~Remove() {
-        std::error_code ec;
-        std::filesystem::remove(p, ec);
-      }
-    } remove{world};
-    {
-      app::LoadOptions scan_load = load_options(*o);
-      scan_load.empty_cell = true;
-      const auto scanning = app::Application::load_text(text, "monitor.yaml (built in)", ".", scan_load);
-      fmt::print("1. scanning the empty cell's static world over one arm programme\n");
-      scan_live(*scanning, {}, world);
-    }
+    const app::AppLoader load = monitor_app_loader("");
+    const WorldForMonitor world("", load, load_options(*o),
+                                "1. scanning the empty cell's static world over one arm programme");
     app::LoadOptions l = load_options(*o);
-    l.world = world;
-    const auto application = app::Application::load_text(text, "monitor.yaml (built in)", ".", l);
+    l.world = world.path();
+    const auto application = load(l);
     fmt::print("2. monitoring: every change of state below, the live state on the status line\n");
     return run_live(*application, *o);
   };

@@ -221,33 +221,13 @@ Command add_node(CLI::App& app) {
     }
     const double epoch = o->dds.epoch();
     auto participant = std::make_shared<ros2::Participant>(o->dds.participant());
-    const bool builtin = o->config.empty();
-    const std::string text = builtin ? std::string(app::embedded_monitor_yaml()) : std::string();
-    const auto load = [&](const app::LoadOptions& l) {
-      return builtin ? app::Application::load_text(text, "monitor.yaml (built in)", ".", l)
-                     : app::Application::load_file(o->config, l);
-    };
-    std::filesystem::path world = o->world;
-    struct Remove {
-      std::filesystem::path p;
-      ~Remove() {
-        std::error_code ec;
-        if (!p.empty()) std::filesystem::remove(p, ec);
-      }
-    } remove;
-    if (world.empty()) {
-      if (!builtin)
-        throw std::invalid_argument("give --world: only the built-in cell is scanned here");
-      world = std::filesystem::temp_directory_path() /
-              fmt::format("sensorclouds-node-{}.scw", ::getpid());
-      remove.p = world;
-      app::LoadOptions scan = load_options(o->live);
-      scan.empty_cell = true;
-      fmt::print("1. scanning the simulated cell's static world\n");
-      scan_live(*load(scan), {}, world);
-    }
+    if (o->world.empty() && !o->config.empty())
+      throw std::invalid_argument("give --world: only the built-in cell is scanned here");
+    const app::AppLoader load = monitor_app_loader(o->config);
+    const WorldForMonitor world(o->world, load, load_options(o->live),
+                                "1. scanning the simulated cell's static world");
     app::LoadOptions l = load_options(o->live);
-    l.world = world;
+    l.world = world.path();
     l.replace_source = [&](Device& d, std::unique_ptr<app::Source> original) {
       app::TopicSourceOptions t;
       const auto it = topics.find(d.name());

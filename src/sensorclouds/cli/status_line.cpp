@@ -12,6 +12,7 @@
 #include <numbers>
 #include <optional>
 
+#include "sensorclouds/app/embedded_cell.hpp"
 #include "sensorclouds/cli/commands.hpp"
 #include "sensorclouds/io/world_file.hpp"
 
@@ -352,6 +353,32 @@ app::ValidateRun validate_live(const app::AppLoader& load, app::ValidateOptions 
   if (run.results.size() < run.scenarios.size())
     fmt::print(stderr, "stopped: {} of {} scenarios ran\n", run.results.size(), run.scenarios.size());
   return run;
+}
+
+app::AppLoader monitor_app_loader(const std::string& config) {
+  if (!config.empty())
+    return [config](const app::LoadOptions& l) { return app::Application::load_file(config, l); };
+  return [text = std::string(app::embedded_monitor_yaml())](const app::LoadOptions& l) {
+    return app::Application::load_text(text, "monitor.yaml (built in)", ".", l);
+  };
+}
+
+WorldForMonitor::WorldForMonitor(std::filesystem::path given, const app::AppLoader& load,
+                                 app::LoadOptions scan_options, std::string_view heading)
+    : path_(std::move(given)) {
+  if (!path_.empty()) return;
+  path_ =
+      std::filesystem::temp_directory_path() / fmt::format("sensorclouds-world-{}.scw", ::getpid());
+  temporary_ = true;
+  scan_options.empty_cell = true;
+  const auto scanning = load(scan_options);
+  fmt::print("{}\n", heading);
+  scan_live(*scanning, {}, path_);
+}
+
+WorldForMonitor::~WorldForMonitor() {
+  std::error_code ec;
+  if (temporary_) std::filesystem::remove(path_, ec);
 }
 
 }  // namespace sc::cli

@@ -50,6 +50,25 @@ int run_live(app::Application& application, const LiveOptions& options);
 /// holds.
 io::WorldFile scan_live(app::Application& application, app::ScanOptions options,
                         const std::filesystem::path& out);
+/// The built-in monitor application (configs/monitor.yaml) when `config` is empty, else the file.
+app::AppLoader monitor_app_loader(const std::string& config);
+
+/// The static world a monitor compares against: `given`, or, when that is empty, the cell of
+/// `load` scanned now (empty: without its person) into a temporary file the destructor removes.
+class WorldForMonitor {
+ public:
+  WorldForMonitor(std::filesystem::path given, const app::AppLoader& load,
+                  app::LoadOptions scan_options, std::string_view heading);
+  ~WorldForMonitor();
+  WorldForMonitor(const WorldForMonitor&) = delete;
+  WorldForMonitor& operator=(const WorldForMonitor&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+  bool temporary_ = false;
+};
+
 /// Runs the validation kit with progress and ETA on stderr (Ctrl-C stops after the running
 /// scenarios).
 app::ValidateRun validate_live(const app::AppLoader& load, app::ValidateOptions options);

@@ -58,37 +58,15 @@ Command add_validate(CLI::App& app) {
       "  sensorclouds validate configs/monitor.yaml --scenarios 1000 --seed 7 --json v.json\n"
       "  sensorclouds validate --scenarios 1000 --seed 7 --only 424   # one of those again");
   return [o] {
-    const bool builtin = o->config.empty();
-    const std::string text = builtin ? std::string(app::embedded_monitor_yaml()) : std::string();
-    const app::AppLoader load = [o, builtin, text](const app::LoadOptions& l) {
-      return builtin ? app::Application::load_text(text, "monitor.yaml (built in)", ".", l)
-                     : app::Application::load_file(o->config, l);
-    };
-    std::filesystem::path world = o->world;
-    struct Remove {
-      std::filesystem::path p;
-      ~Remove() {
-        std::error_code ec;
-        if (!p.empty()) std::filesystem::remove(p, ec);
-      }
-    } remove;
-    if (world.empty()) {
-      world = std::filesystem::temp_directory_path() /
-              fmt::format("sensorclouds-validate-{}.scw", ::getpid());
-      remove.p = world;
-      app::LoadOptions l;
-      l.empty_cell = true;
-      const auto scanning = load(l);
-      fmt::print("scanning the empty cell's static world\n");
-      scan_live(*scanning, {}, world);
-    }
+    const app::AppLoader load = monitor_app_loader(o->config);
+    const WorldForMonitor world(o->world, load, {}, "scanning the empty cell's static world");
     app::ValidateOptions v;
     v.approaches = o->scenarios;
     v.faults = o->faults.value_or(std::max<std::size_t>(1, o->scenarios / 10));
     v.seed = o->seed;
     v.jobs = o->jobs;
     v.only = o->only;
-    v.world = world;
+    v.world = world.path();
     const app::ValidateRun run = validate_live(load, v);
     const ValidateSummary s = summarize(run);
     fmt::print("{}", validation_table(run, s));
