@@ -210,7 +210,12 @@ void RawReader::loop() {
       for (dds_return_t i = 0; i < got; ++i) {
         if (!infos[i].valid_data) continue;
         messages_.fetch_add(1, std::memory_order_relaxed);
-        callback_(samples[i], static_cast<double>(infos[i].source_timestamp) * 1e-9);
+        try {
+          callback_(samples[i], static_cast<double>(infos[i].source_timestamp) * 1e-9);
+        } catch (const std::exception& e) {
+          // The reader goes on: one message's trouble is not the topic's end.
+          fmt::print(stderr, "ros2: {}: {}\n", topic_, e.what());
+        }
       }
       dds_return_loan(reader_, samples, got);
     }

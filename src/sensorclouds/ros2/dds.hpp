@@ -109,7 +109,8 @@ struct ReaderCounts {
 };
 
 /// Takes the messages of one topic on its own thread and hands each to a callback (on that
-/// thread, in arrival order). The message is the middleware's: valid during the call only.
+/// thread, in arrival order). The message is the middleware's: valid during the call only. An
+/// exception from the callback is logged and the reader goes on.
 class RawReader {
  public:
   using Callback = std::function<void(const void* sample, double source_stamp_s)>;
