@@ -2,8 +2,10 @@
 // serialized by Fast CDR field by field from the ROS 2 message definitions, on loopback only.
 //   sc_fastdds_peer publish DOMAIN MESSAGES   PointCloud2 on rt/fastdds/points and LaserScan on
 //                                             rt/fastdds/scan, MESSAGES of each (reliable)
-//   sc_fastdds_peer echo DOMAIN TOPIC OUT     takes one PointCloud2 from TOPIC and writes its
-//                                             fields and every point's values to OUT as text
+//   sc_fastdds_peer echo DOMAIN TOPIC OUT [best-effort]
+//                                             takes one PointCloud2 from TOPIC (reliable, or
+//                                             best effort as ROS 2's sensor data) and writes its
+//                                             header and fields as text, then its data, to OUT
 // Values follow from the point and message numbers (tests/ros2/peer_cloud.hpp's formula);
 // message m is stamped m + 1 s.
 #include <fastcdr/Cdr.h>
@@ -233,7 +235,7 @@ int publish(int domain, int messages) {
   return 0;
 }
 
-int echo(int domain, const std::string& topic, const std::string& out) {
+int echo(int domain, const std::string& topic, const std::string& out, bool best_effort) {
   fdds::DomainParticipant* p = participant(domain);
   if (p == nullptr) return 1;
   fdds::TypeSupport cloud_type(new RosType<PointCloud2>("sensor_msgs::msg::dds_::PointCloud2_"));
@@ -241,7 +243,8 @@ int echo(int domain, const std::string& topic, const std::string& out) {
   fdds::Topic* t = p->create_topic(topic, cloud_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   fdds::Subscriber* sub = p->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   fdds::DataReaderQos rq = fdds::DATAREADER_QOS_DEFAULT;
-  rq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  rq.reliability().kind =
+      best_effort ? fdds::BEST_EFFORT_RELIABILITY_QOS : fdds::RELIABLE_RELIABILITY_QOS;
   rq.endpoint().history_memory_policy = rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   fdds::DataReader* r = sub->create_datareader(t, rq);
   if (r == nullptr) return 1;
@@ -279,7 +282,10 @@ int echo(int domain, const std::string& topic, const std::string& out) {
 int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "";
   if (mode == "publish" && argc == 4) return publish(std::stoi(argv[2]), std::stoi(argv[3]));
-  if (mode == "echo" && argc == 5) return echo(std::stoi(argv[2]), argv[3], argv[4]);
-  std::fprintf(stderr, "usage: %s publish DOMAIN MESSAGES | echo DOMAIN TOPIC OUT\n", argv[0]);
+  if (mode == "echo" && (argc == 5 || argc == 6))
+    return echo(std::stoi(argv[2]), argv[3], argv[4],
+                argc == 6 && std::string(argv[5]) == "best-effort");
+  std::fprintf(stderr, "usage: %s publish DOMAIN MESSAGES | echo DOMAIN TOPIC OUT [best-effort]\n",
+               argv[0]);
   return 2;
 }

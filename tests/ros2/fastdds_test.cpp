@@ -9,14 +9,22 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
+#include "sensorclouds/app/application.hpp"
+#include "sensorclouds/app/embedded_cell.hpp"
 #include "sensorclouds/app/ros2_bridge.hpp"
+#include "sensorclouds/app/ros2_outputs.hpp"
+#include "sensorclouds/app/runner.hpp"
+#include "sensorclouds/ros2/cdr.hpp"
 #include "tests/ros2/peer_cloud.hpp"
 #include "tests/ros2/ros2_test_support.hpp"
 
@@ -165,6 +173,94 @@ TEST(FastDds, ItReadsOurCloudFieldForFieldAndByteForByte) {
   std::vector<std::uint8_t> data(n * 20);
   in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(data.size()));
   EXPECT_EQ(data, buffer.data);
+  std::filesystem::remove(out);
+}
+
+// The monitored cell's voxel output as the monitor node publishes it (best effort, the sensor
+// data profile), read by Fast DDS: the same header, fields and bytes as the message our own
+// reader took at that stamp, and that cloud is the model (Ros2Outputs.* checks it against the
+// pipeline value for value).
+TEST(FastDds, ItReadsTheMonitorsVoxelOutput) {
+  const std::uint32_t domain = test::test_domain();
+  const auto app = Application::load_text(std::string(embedded_monitor_yaml()), "monitor.yaml", ".",
+                                          LoadOptions{});
+  ros2::Participant ours({domain, {}});
+  ros2::Participant mirror({domain, {}});
+  std::mutex mutex;
+  std::map<std::pair<std::int32_t, std::uint32_t>, std::vector<std::byte>> seen;  // by stamp
+  ros2::Reader<ros2::PointCloud2> reader(
+      mirror, "/sensorclouds/voxels", ros2::sensor_data_qos(),
+      [&](const ros2::PointCloud2& m, double) {
+        std::lock_guard lock(mutex);
+        seen[{m.header.stamp.sec, m.header.stamp.nanosec}] = ros2::encode(m);
+      });
+  Ros2OutputOptions o;
+  o.cloud_rate_hz = 1000.0;
+  o.epoch_s = 100.0;
+  Ros2Outputs outputs(*app, ours, o);
+  const std::filesystem::path out =
+      std::filesystem::temp_directory_path() / fmt::format("sc_fastdds_voxels_{}.txt", getpid());
+  const pid_t peer = spawn({SC_FASTDDS_PEER, "echo", std::to_string(domain),
+                            "rt/sensorclouds/voxels", out, "best-effort"});
+  // Cycles until Fast DDS has taken a cloud (best effort: those before its match are not kept).
+  RunOptions r;
+  r.stepped = true;
+  r.max_cycles = 600;
+  int status = 0;
+  bool exited = false;
+  std::atomic<bool> stop{false};
+  r.stop = &stop;
+  r.on_cycle = [&](const Application& a, const CycleReport& report) {
+    const std::uint64_t before = outputs.stats().clouds;
+    outputs.on_cycle(a, report);
+    test::eventually([&] { return outputs.stats().clouds > before; });
+    std::this_thread::sleep_for(20ms);
+    if (waitpid(peer, &status, WNOHANG) == peer) {
+      exited = true;
+      stop = true;
+    }
+  };
+  run(*app, r);
+  if (!exited) {
+    EXPECT_EQ(finish(peer, 15s), 0);
+  }
+  ASSERT_TRUE(!exited || (WIFEXITED(status) && WEXITSTATUS(status) == 0)) << status;
+  std::ifstream in(out, std::ios::binary);
+  ASSERT_TRUE(in);
+  std::string head;
+  std::getline(in, head);
+  std::istringstream h(head);
+  std::string word, frame;
+  std::int32_t sec = 0;
+  std::uint32_t nsec = 0, height = 0, width = 0, step = 0, row = 0;
+  std::size_t nfields = 0;
+  h >> word >> frame >> word >> sec >> nsec >> word >> height >> word >> width >> word >> step >>
+      word >> row >> word >> nfields;
+  EXPECT_EQ(frame, "world");
+  std::vector<std::byte> ours_bytes;
+  {
+    std::lock_guard lock(mutex);
+    ASSERT_TRUE(seen.count({sec, nsec})) << head;
+    ours_bytes = seen[{sec, nsec}];
+  }
+  ros2::Owned<ros2::PointCloud2> mine;
+  mine.decode(ours_bytes);
+  EXPECT_EQ(width, mine->width);
+  EXPECT_GT(width, 1000u);
+  EXPECT_EQ(step, mine->point_step);
+  ASSERT_EQ(nfields, mine->fields._length);
+  for (std::size_t i = 0; i < nfields; ++i) {
+    std::string line;
+    std::getline(in, line);
+    const ros2::PointField& f = mine->fields._buffer[i];
+    EXPECT_EQ(line, fmt::format("field {} {} {} {}", f.name, f.offset, int{f.datatype}, f.count));
+  }
+  std::string line;
+  std::getline(in, line);
+  ASSERT_EQ(line, fmt::format("data {}", mine->data._length));
+  std::vector<std::uint8_t> data(mine->data._length);
+  in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(data.size()));
+  EXPECT_EQ(std::memcmp(data.data(), mine->data._buffer, data.size()), 0);
   std::filesystem::remove(out);
 }
 
