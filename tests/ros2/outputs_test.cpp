@@ -63,6 +63,7 @@ TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
   std::map<std::uint64_t, std::vector<std::byte>> clouds;  // by stamp in ns: the raw message
   std::vector<std::pair<double, std::uint8_t>> states;
   std::string last_reason;
+  std::uint32_t last_deviating = 0;
   ros2::Reader<ros2::PointCloud2> voxels(
       theirs, "/sensorclouds/voxels", ros2::sensor_data_qos(),  // as offered: best effort
       [&](const ros2::PointCloud2& m, double) {
@@ -75,6 +76,7 @@ TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
         std::lock_guard lock(mutex);
         states.emplace_back(ros2::seconds(m.header.stamp), m.state);
         last_reason = m.reason != nullptr ? m.reason : "";
+        last_deviating = m.deviating_voxels;
       });
   Ros2OutputOptions o;
   o.cloud_rate_hz = 1000.0;  // every cycle
@@ -107,6 +109,20 @@ TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
     EXPECT_NEAR(states.back().first, 1000.0 + 11.0 / 30.0, 1e-6);
     EXPECT_EQ(states.back().second, static_cast<std::uint8_t>(app->monitor()->state()));
     EXPECT_EQ(last_reason, app->monitor()->verdict().reason);
+  }
+  // The deviating voxels: every active voxel some ROI field marks, counted by brute force.
+  {
+    const Pipeline& pl = app->pipeline();
+    std::uint32_t roi = 0;
+    pl.for_each_active([&](VoxelIndex v) {
+      bool any = false;
+      for (const safety::MonitorSensor& s : app->monitor()->sensors())
+        any = any || pl.value<std::uint8_t>(s.roi_field, v).value_or(0) != 0;
+      roi += any ? 1 : 0;
+    });
+    std::lock_guard lock(mutex);
+    EXPECT_GT(roi, 0u);  // no static world given: every voxel with points deviates
+    EXPECT_EQ(last_deviating, roi);
   }
   ros2::Owned<ros2::PointCloud2> cloud;
   cloud.decode(last);
@@ -141,6 +157,51 @@ TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
     }
   }
   EXPECT_GT(checked, 1000u);
+}
+
+// Between clouds (here one a second) the state still counts every deviating voxel.
+TEST(Ros2Outputs, EveryStateCountsTheDeviatingVoxels) {
+  const auto app = Application::load_text(std::string(embedded_monitor_yaml()), "monitor.yaml", ".",
+                                          LoadOptions{});
+  ros2::Participant ours({test::test_domain(), {}});
+  ros2::Participant theirs({test::test_domain(), {}});
+  std::mutex mutex;
+  std::vector<std::uint32_t> deviating;
+  ros2::Reader<ros2::SafetyState> safety(theirs, "/sensorclouds/safety", ros2::default_qos(),
+                                         [&](const ros2::SafetyState& m, double) {
+                                           std::lock_guard lock(mutex);
+                                           deviating.push_back(m.deviating_voxels);
+                                         });
+  Ros2OutputOptions o;
+  o.cloud_rate_hz = 1.0;
+  Ros2Outputs outputs(*app, ours, o);
+  ASSERT_TRUE(test::eventually([&] { return safety.matched() > 0; }));
+  RunOptions r;
+  r.stepped = true;
+  r.max_cycles = 6;
+  std::uint64_t sent = 0;
+  r.on_cycle = [&](const Application& a, const CycleReport& report) {
+    outputs.on_cycle(a, report);
+    test::eventually([&] { return outputs.stats().states > sent; });
+    sent = outputs.stats().states;
+  };
+  run(*app, r);
+  EXPECT_EQ(outputs.stats().clouds, 1u);
+  ASSERT_TRUE(test::eventually([&] {
+    std::lock_guard lock(mutex);
+    return deviating.size() == 6u;
+  }));
+  const Pipeline& pl = app->pipeline();
+  std::uint32_t roi = 0;
+  pl.for_each_active([&](VoxelIndex v) {
+    bool any = false;
+    for (const safety::MonitorSensor& s : app->monitor()->sensors())
+      any = any || pl.value<std::uint8_t>(s.roi_field, v).value_or(0) != 0;
+    roi += any ? 1 : 0;
+  });
+  std::lock_guard lock(mutex);
+  EXPECT_GT(roi, 0u);
+  EXPECT_EQ(deviating.back(), roi);  // the sixth cycle's, with no cloud
 }
 
 }  // namespace

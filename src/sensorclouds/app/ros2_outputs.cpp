@@ -39,6 +39,7 @@ struct Ros2Outputs::Capture {
   double speed_fraction = 0.0;
   std::vector<std::uint8_t> violated;  // per region
   std::size_t n = 0, roi_n = 0;
+  std::size_t deviating = 0;  // every active voxel a safety sensor's deviation marks
   std::vector<float> x, y, z, roi_x, roi_y, roi_z;
   std::vector<std::vector<std::byte>> values;  // per field, n elements
   std::vector<std::uint64_t> stage_ns;
@@ -126,6 +127,15 @@ void Ros2Outputs::on_cycle(const Application& app, const CycleReport& report) {
   c.diagnostics = c.stamp_s >= next_diag_s_;
   if (c.diagnostics) next_diag_s_ = c.stamp_s + 1.0;
   c.n = c.roi_n = 0;
+  // The deviating voxels, counted every cycle for the state (the ROI cloud samples them).
+  c.deviating = 0;
+  for (std::uint32_t id = 0, active = static_cast<std::uint32_t>(store.active_count());
+       id < active && !c.roi_columns.empty(); ++id) {
+    bool roi = false;
+    for (const std::size_t col : c.roi_columns)
+      roi = roi || std::to_integer<std::uint8_t>(*store.element(col, id)) != 0;
+    c.deviating += roi ? 1 : 0;
+  }
   if (c.cloud) {
     const std::size_t active = store.active_count();
     const std::size_t n = std::min(active, c.x.size());
@@ -231,7 +241,7 @@ void Ros2Outputs::send(Capture& c) {
     s.fault = fault.data();
     s.speed_scale = c.speed_fraction;
     s.violated_regions = ros2::borrow<dds_sequence_string>(std::span(names));
-    s.deviating_voxels = static_cast<std::uint32_t>(c.roi_n);
+    s.deviating_voxels = static_cast<std::uint32_t>(c.deviating);
     w.safety.write(s);
     states_.fetch_add(1);
   }
