@@ -53,6 +53,33 @@ bool model_bytes(const Pipeline& p, const std::string& name, FieldType t, VoxelI
   return false;
 }
 
+// Runs `cycles` stepped cycles of the application, each cycle's messages sent before the next.
+void run_cycles(Application& app, Ros2Outputs& outputs, std::uint64_t cycles) {
+  RunOptions r;
+  r.stepped = true;
+  r.max_cycles = cycles;
+  std::uint64_t sent = 0;
+  r.on_cycle = [&](const Application& a, const CycleReport& report) {
+    outputs.on_cycle(a, report);
+    test::eventually([&] { return outputs.stats().states > sent; });
+    sent = outputs.stats().states;
+  };
+  run(app, r);
+}
+
+// The active voxels some safety sensor's ROI field marks, counted one by one.
+std::uint32_t deviating_by_brute_force(const Application& app) {
+  const Pipeline& pl = app.pipeline();
+  std::uint32_t roi = 0;
+  pl.for_each_active([&](VoxelIndex v) {
+    bool any = false;
+    for (const safety::MonitorSensor& s : app.monitor()->sensors())
+      any = any || pl.value<std::uint8_t>(s.roi_field, v).value_or(0) != 0;
+    roi += any ? 1 : 0;
+  });
+  return roi;
+}
+
 TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
   LoadOptions l;
   const auto app =
@@ -85,17 +112,7 @@ TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
   // Let discovery finish (sensor-data QoS: what goes out before it is not kept).
   ASSERT_TRUE(test::eventually([&] { return voxels.matched() > 0 && safety.matched() > 0; }));
   std::this_thread::sleep_for(300ms);
-  RunOptions r;
-  r.stepped = true;
-  r.max_cycles = 12;
-  std::uint64_t sent = 0;
-  r.on_cycle = [&](const Application& a, const CycleReport& report) {
-    outputs.on_cycle(a, report);
-    // Wait for this cycle's messages to go out, so that none is skipped.
-    test::eventually([&] { return outputs.stats().states > sent; });
-    sent = outputs.stats().states;
-  };
-  run(*app, r);
+  run_cycles(*app, outputs, 12);
   ASSERT_EQ(outputs.stats().skipped, 0u);
   ASSERT_TRUE(test::eventually([&] {
     std::lock_guard lock(mutex);
@@ -112,14 +129,7 @@ TEST(Ros2Outputs, TheVoxelCloudIsTheModelAndTheStateIsTheMonitors) {
   }
   // The deviating voxels: every active voxel some ROI field marks, counted by brute force.
   {
-    const Pipeline& pl = app->pipeline();
-    std::uint32_t roi = 0;
-    pl.for_each_active([&](VoxelIndex v) {
-      bool any = false;
-      for (const safety::MonitorSensor& s : app->monitor()->sensors())
-        any = any || pl.value<std::uint8_t>(s.roi_field, v).value_or(0) != 0;
-      roi += any ? 1 : 0;
-    });
+    const std::uint32_t roi = deviating_by_brute_force(*app);
     std::lock_guard lock(mutex);
     EXPECT_GT(roi, 0u);  // no static world given: every voxel with points deviates
     EXPECT_EQ(last_deviating, roi);
@@ -176,29 +186,13 @@ TEST(Ros2Outputs, EveryStateCountsTheDeviatingVoxels) {
   o.cloud_rate_hz = 1.0;
   Ros2Outputs outputs(*app, ours, o);
   ASSERT_TRUE(test::eventually([&] { return safety.matched() > 0; }));
-  RunOptions r;
-  r.stepped = true;
-  r.max_cycles = 6;
-  std::uint64_t sent = 0;
-  r.on_cycle = [&](const Application& a, const CycleReport& report) {
-    outputs.on_cycle(a, report);
-    test::eventually([&] { return outputs.stats().states > sent; });
-    sent = outputs.stats().states;
-  };
-  run(*app, r);
+  run_cycles(*app, outputs, 6);
   EXPECT_EQ(outputs.stats().clouds, 1u);
   ASSERT_TRUE(test::eventually([&] {
     std::lock_guard lock(mutex);
     return deviating.size() == 6u;
   }));
-  const Pipeline& pl = app->pipeline();
-  std::uint32_t roi = 0;
-  pl.for_each_active([&](VoxelIndex v) {
-    bool any = false;
-    for (const safety::MonitorSensor& s : app->monitor()->sensors())
-      any = any || pl.value<std::uint8_t>(s.roi_field, v).value_or(0) != 0;
-    roi += any ? 1 : 0;
-  });
+  const std::uint32_t roi = deviating_by_brute_force(*app);
   std::lock_guard lock(mutex);
   EXPECT_GT(roi, 0u);
   EXPECT_EQ(deviating.back(), roi);  // the sixth cycle's, with no cloud
