@@ -55,11 +55,10 @@ const FieldDecl* image_field(const Device& d) {
 
 // Fills the columns the device declares and the message did not carry: NaN (floats), 0.
 void fill_missing(const Device& device, OwnedFrame& f, std::span<const FieldDecl> carried) {
-  std::vector<FieldDecl> all(device.fields().begin(), device.fields().end());
   const std::size_t n = f.count();
   // Keep what was converted: reshape keeps the data of columns already there.
-  f.reshape(all, n);
-  for (const FieldDecl& d : all) {
+  f.reshape(device.fields(), n);
+  for (const FieldDecl& d : device.fields()) {
     bool have = false;
     for (const FieldDecl& c : carried) have = have || c.name == d.name;
     if (have) continue;
@@ -75,6 +74,13 @@ void fill_missing(const Device& device, OwnedFrame& f, std::span<const FieldDecl
       std::memset(p, 0, n * size_of(d.type));
     }
   }
+}
+
+// A dropped message's reason on stderr: the first, then every hundredth (a broken publisher
+// does not flood the log).
+void log_dropped(std::string_view where, std::uint64_t dropped, std::string_view why) {
+  if (dropped == 1 || dropped % 100 == 0)
+    fmt::print(stderr, "ros2: {}: message dropped ({} so far): {}\n", where, dropped, why);
 }
 
 }  // namespace
@@ -128,9 +134,7 @@ void TopicSource::drop(const std::string& why) {
     std::lock_guard lock(error_mutex_);
     last_error_ = why;
   }
-  // The first drop, then every hundredth: a broken publisher does not flood the log.
-  if (n == 1 || n % 100 == 0)
-    fmt::print(stderr, "ros2: {}: message dropped ({} so far): {}\n", options_.topic, n, why);
+  log_dropped(options_.topic, n, why);
 }
 
 double convert_message(TopicMessage kind, const void* msg, const Device& device,
@@ -366,13 +370,10 @@ std::optional<double> BagSource::next_time() const {
 
 void BagSource::publish_next(Device& device) {
   if (next_ >= messages_.size()) return;
-  const double due = *next_time();
+  // The recorded clock moved to this pass of a loop: what the frame's stamp moves by too.
+  const double shift = *next_time() - time_of(next_);
   const io::McapMessageRef& ref = bag_->messages()[messages_[next_]];
-  ++next_;
-  if (next_ == messages_.size() && options_.loop) {
-    next_ = 0;
-    ++loops_;
-  }
+  advance();
   ++counts_.received;
   OwnedFrame& f = device.frame_to_fill();
   double stamp = 0.0;
@@ -382,12 +383,10 @@ void BagSource::publish_next(Device& device) {
   } catch (const std::exception& e) {
     ++counts_.dropped;
     counts_.last_error = e.what();
-    if (counts_.dropped == 1 || counts_.dropped % 100 == 0)
-      fmt::print(stderr, "ros2: {} in {}: message dropped ({} so far): {}\n", options_.topic,
-                 options_.file.string(), counts_.dropped, e.what());
+    log_dropped(fmt::format("{} in {}", options_.topic, options_.file.string()), counts_.dropped,
+                e.what());
     return;
   }
-  const double shift = due - time_of(next_ == 0 ? messages_.size() - 1 : next_ - 1);
   f.stamp_s = (stamp != 0.0 ? stamp : static_cast<double>(ref.log_time_ns) * 1e-9) + shift;
   f.sequence = ++sequence_;
   device.publish();
@@ -395,12 +394,14 @@ void BagSource::publish_next(Device& device) {
 }
 
 void BagSource::skip_to(double t) {
-  for (std::optional<double> n = next_time(); n && *n < t; n = next_time()) {
-    ++next_;
-    if (next_ == messages_.size() && options_.loop) {
-      next_ = 0;
-      ++loops_;
-    }
+  for (std::optional<double> n = next_time(); n && *n < t; n = next_time()) advance();
+}
+
+void BagSource::advance() {
+  ++next_;
+  if (next_ == messages_.size() && options_.loop) {
+    next_ = 0;
+    ++loops_;
   }
 }
 

@@ -120,6 +120,7 @@ class BagSource final : public Source {
 
  private:
   double time_of(std::size_t j) const;
+  void advance();  // to the next message, round again when looping
   BagSourceOptions options_;
   std::unique_ptr<io::McapReader> bag_;
   TopicMessage message_ = TopicMessage::point_cloud2;

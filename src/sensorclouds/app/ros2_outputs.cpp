@@ -127,15 +127,17 @@ void Ros2Outputs::on_cycle(const Application& app, const CycleReport& report) {
   c.diagnostics = c.stamp_s >= next_diag_s_;
   if (c.diagnostics) next_diag_s_ = c.stamp_s + 1.0;
   c.n = c.roi_n = 0;
+  const auto in_roi = [&](std::uint32_t id) {
+    for (const std::size_t col : c.roi_columns) {
+      if (std::to_integer<std::uint8_t>(*store.element(col, id)) != 0) return true;
+    }
+    return false;
+  };
   // The deviating voxels, counted every cycle for the state (the ROI cloud samples them).
   c.deviating = 0;
   for (std::uint32_t id = 0, active = static_cast<std::uint32_t>(store.active_count());
-       id < active && !c.roi_columns.empty(); ++id) {
-    bool roi = false;
-    for (const std::size_t col : c.roi_columns)
-      roi = roi || std::to_integer<std::uint8_t>(*store.element(col, id)) != 0;
-    c.deviating += roi ? 1 : 0;
-  }
+       id < active && !c.roi_columns.empty(); ++id)
+    c.deviating += in_roi(id) ? 1 : 0;
   if (c.cloud) {
     const std::size_t active = store.active_count();
     const std::size_t n = std::min(active, c.x.size());
@@ -151,10 +153,7 @@ void Ros2Outputs::on_cycle(const Application& app, const CycleReport& report) {
         const std::size_t bytes = size_of(c.field_types[k]);
         std::memcpy(c.values[k].data() + i * bytes, store.element(c.field_columns[k], vid), bytes);
       }
-      bool roi = false;
-      for (const std::size_t col : c.roi_columns)
-        roi = roi || std::to_integer<std::uint8_t>(*store.element(col, vid)) != 0;
-      if (roi) {
+      if (in_roi(vid)) {
         c.roi_x[c.roi_n] = c.x[i];
         c.roi_y[c.roi_n] = c.y[i];
         c.roi_z[c.roi_n] = c.z[i];

@@ -155,6 +155,7 @@ void McapReader::index() {
       f.num<std::uint64_t>();  // message start time
       f.num<std::uint64_t>();  // message end time
       Chunk c;
+      c.at = at;
       c.uncompressed_size = f.num<std::uint64_t>();
       c.uncompressed_crc = f.num<std::uint32_t>();
       c.compression = f.str();
@@ -168,7 +169,7 @@ void McapReader::index() {
                         path_.string(), at, c.compression));
       chunks_.push_back(c);
       const auto chunk = static_cast<std::int64_t>(chunks_.size() - 1);
-      const std::vector<std::byte> records = decompress(c, at);
+      const std::vector<std::byte> records = decompress(c);
       index_records(records, 0, chunk);
     } else if (op == kDataEnd) {
       data_end = true;
@@ -266,7 +267,8 @@ void McapReader::index_records(std::span<const std::byte> records, std::uint64_t
   }
 }
 
-std::vector<std::byte> McapReader::decompress(const Chunk& c, std::uint64_t at) const {
+std::vector<std::byte> McapReader::decompress(const Chunk& c) const {
+  const std::uint64_t at = c.at;
   const std::span<const std::byte> in = file_.subspan(c.records_offset, c.records_size);
   std::vector<std::byte> out;
   if (c.compression.empty()) {
@@ -324,8 +326,7 @@ std::vector<std::byte> McapReader::decompress(const Chunk& c, std::uint64_t at) 
 std::span<const std::byte> McapReader::read(const McapMessageRef& m) {
   if (m.chunk < 0) return file_.subspan(m.offset, m.size);
   if (cached_chunk_ != m.chunk) {
-    cached_ = decompress(chunks_[static_cast<std::size_t>(m.chunk)],
-                         chunks_[static_cast<std::size_t>(m.chunk)].records_offset);
+    cached_ = decompress(chunks_[static_cast<std::size_t>(m.chunk)]);
     cached_chunk_ = m.chunk;
   }
   return std::span<const std::byte>(cached_).subspan(m.offset, m.size);

@@ -77,6 +77,7 @@ class McapReader {
 
  private:
   struct Chunk {
+    std::uint64_t at = 0;              // the chunk record's byte in the file (for messages)
     std::uint64_t records_offset = 0;  // in the file
     std::uint64_t records_size = 0;    // compressed
     std::uint64_t uncompressed_size = 0;
@@ -85,7 +86,7 @@ class McapReader {
   };
   void index();
   void index_records(std::span<const std::byte> records, std::uint64_t base, std::int64_t chunk);
-  std::vector<std::byte> decompress(const Chunk& c, std::uint64_t at) const;
+  std::vector<std::byte> decompress(const Chunk& c) const;
 
   std::filesystem::path path_;
   std::span<const std::byte> file_;  // the whole file, mapped
